@@ -1,0 +1,1 @@
+"""magsea.api.schemas."""

@@ -1,0 +1,62 @@
+"""The ``magsea`` command line.
+
+Each area registers its sub-commands from its own module (``element``, ``control``,
+``server``, ``bench``); this module only builds the parser and maps errors to exit
+codes, so a bad input prints one line, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from magsea import __version__
+from magsea.errors import MagseaError
+
+# Modules that define ``register(subparsers)``; a module that is not there yet is skipped.
+_COMMAND_MODULES = (
+    "magsea.cli.element",
+    "magsea.cli.control",
+    "magsea.cli.server",
+    "magsea.cli.bench",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser with every registered sub-command."""
+    parser = argparse.ArgumentParser(
+        prog="magsea",
+        description="Design studio and test bench for magnetic non-linear series elastic actuators.",
+    )
+    parser.add_argument("--version", action="version", version=f"magsea {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name in _COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+            continue
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the process exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except MagseaError as exc:
+        print(f"magsea: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("magsea: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,96 @@
+"""The exception tree of magsea.
+
+The core raises these; only ``magsea.api.errors`` turns them into HTTP responses
+and the CLI into exit codes. Every error carries the offending field, value and,
+where one exists, the allowed range, and its message follows one pattern::
+
+    Input outer_radius_m must be larger than inner_radius_m (0.03); instead received 0.02.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class MagseaError(Exception):
+    """Base of every error magsea raises on purpose."""
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        field: str | None = None,
+        value: Any = None,
+        allowed: str | None = None,
+        details: Any = None,
+    ) -> None:
+        super().__init__(message)
+        self.message = message
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        self.details = details
+
+
+class InputError(MagseaError, ValueError):
+    """An input is outside its allowed range or malformed."""
+
+
+class DesignError(InputError):
+    """An element design violates its geometric constraints (Eq 1, Eq 2)."""
+
+
+class DataError(InputError):
+    """A dataset (force curve CSV, bench session CSV, ...) is malformed."""
+
+
+class ControlError(InputError):
+    """A controller or plant cannot be built from the given parameters."""
+
+
+class NotFoundError(MagseaError, LookupError):
+    """A named object (preset, dataset, design, session, ...) does not exist."""
+
+
+class ConflictError(MagseaError):
+    """The request conflicts with stored state (e.g. deleting a dataset in use)."""
+
+
+class DeviceError(MagseaError, OSError):
+    """A serial device cannot be opened, read or is not allowed."""
+
+
+class CancelledError(MagseaError):
+    """A long computation (sweep, simulation) was cancelled by its caller."""
+
+
+def input_error(
+    field: str,
+    requirement: str,
+    value: Any,
+    *,
+    allowed: str | None = None,
+    cls: type[InputError] = InputError,
+) -> InputError:
+    """Build an error with the project's message pattern.
+
+    Parameters
+    ----------
+    field : str
+        Name of the offending input, with its unit (``outer_radius_m``).
+    requirement : str
+        What the input must satisfy, e.g. ``"be larger than inner_radius_m (0.03)"``.
+    value : Any
+        The value received.
+    allowed : str, optional
+        The allowed range in words, e.g. ``"(0.03, inf)"``.
+    cls : type, optional
+        The error class to build.
+
+    Examples
+    --------
+    >>> str(input_error("n_arms", "be at least 1", 0))
+    'Input n_arms must be at least 1; instead received 0.'
+    """
+    msg = f"Input {field} must {requirement}; instead received {value!r}."
+    return cls(msg, field=field, value=value, allowed=allowed or requirement)
