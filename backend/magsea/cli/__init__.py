@@ -28,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser with every registered sub-command."""
     parser = argparse.ArgumentParser(
         prog="magsea",
-        description="Design studio and test bench for magnetic non-linear series elastic actuators.",
+        description="Design studio and test bench for magnetic NSEAs.",
     )
     parser.add_argument("--version", action="version", version=f"magsea {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

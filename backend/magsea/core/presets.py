@@ -1,0 +1,78 @@
+"""Built-in designs from Okken (2021).
+
+``okken2021-prototype`` is the thesis' box-magnet prototype: N = 3, R1 = 30 mm,
+R2 = 60 mm, free travel 10 deg (beta = 50 deg), six 30x12x12 mm N52 magnets, with
+the K&J force table scaled by 0.5 (appendix B.3). Its outer diameter (132 mm),
+thickness (39.5 mm) and mass (565 g) are those of the built element (Table 7.1):
+the rim, axial margin and structure mass are chosen so the metrics report them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from magsea.core.element import ElementDesign
+from magsea.core.magnets import NDFEB_DENSITY_KG_PER_M3, okken2021_force_curve
+from magsea.errors import NotFoundError
+
+_MAGNET_VOLUME_M3 = 6 * 0.030 * 0.012 * 0.012
+
+
+def okken2021_prototype() -> ElementDesign:
+    """The prototype of Okken (2021) with the scaled K&J data.
+
+    Examples
+    --------
+    >>> d = okken2021_prototype()
+    >>> d.n_arms, d.inner_radius_m, d.outer_radius_m
+    (3, 0.03, 0.06)
+    """
+    return ElementDesign(
+        force_curve=okken2021_force_curve(),
+        magnet_type="box",
+        n_arms=3,
+        free_travel_rad=math.radians(10.0),
+        inner_radius_m=0.030,
+        outer_radius_m=0.060,
+        magnet_width_m=0.012,
+        magnet_height_m=0.012,
+        rim_width_m=0.006,
+        axial_margin_m=0.0275,
+        structure_mass_kg=0.565 - _MAGNET_VOLUME_M3 * NDFEB_DENSITY_KG_PER_M3,
+    )
+
+
+#: Built-in designs by name.
+PRESETS: dict[str, Callable[[], ElementDesign]] = {
+    "okken2021-prototype": okken2021_prototype,
+}
+
+PRESET_DESCRIPTIONS: dict[str, str] = {
+    "okken2021-prototype": (
+        "Okken (2021) prototype: box magnets 30x12x12 mm N52, N=3, R1=30 mm, R2=60 mm, "
+        "free travel 10 deg, K&J force table scaled by 0.5"
+    ),
+}
+
+
+def get_preset(name: str) -> ElementDesign:
+    """A built-in design by name.
+
+    Raises
+    ------
+    NotFoundError
+        When no preset has that name.
+
+    Examples
+    --------
+    >>> get_preset("okken2021-prototype").magnet_type
+    'box'
+    """
+    try:
+        factory = PRESETS[name]
+    except KeyError:
+        known = ", ".join(sorted(PRESETS))
+        msg = f"Input preset must be one of {known}; instead received {name!r}."
+        raise NotFoundError(msg, field="preset", value=name, allowed=known) from None
+    return factory()
