@@ -1,0 +1,706 @@
+"""Design sweeps: many element designs evaluated at once.
+
+A sweep varies some of the design parameters of a base design, as a full grid or a
+random sample, and returns one row per design: the design's parameters, its metrics
+and its verdict per requirement. Designs that violate the geometry (Eq 1, Eq 2) are
+kept as rows with ``feasible = False`` and the reason.
+
+Axes (:data:`AXES`): ``n_arms``, ``free_travel_rad``, ``outer_radius_m``,
+``magnet_height_m``, ``remanence_t`` or ``grade``, ``magnet_type``.
+
+Sizing (``sizing``): with ``"eq2"`` (the default when ``outer_radius_m`` is an axis)
+box magnets are sized for each design by Eq 2 at the best length ``b = R2/2``
+(``R1 = R2/2``, ``a = R1 tan(beta/2)``), as Okken (2021) did for Fig. 5a; arc magnets
+fill the wedge from the base design's R1. With ``"fixed"`` every design keeps the base
+design's magnets and radii (a design whose magnet no longer fits is infeasible).
+
+Force model (``force_model``):
+
+- ``"scaled"`` (default, fast): the base design's force curve, scaled by the ratio of
+  the facing areas ``(b h) / (b0 h0)`` and by ``(Br / Br0)^2``. The remanence factor
+  is exact for rigid magnets (the force is bilinear in the two polarisations); the
+  area factor is an approximation that ignores the change in magnet width along the
+  magnetisation.
+- ``"physics"``: a Magpylib force curve for every distinct magnet size (cached, at 1 T
+  and scaled by ``Br^2``); slower, no approximation beyond the slice model.
+
+Designs sharing a force curve are evaluated together with array operations
+(:func:`evaluate_designs`); large sweeps are split in chunks handed to an executor
+(local processes by default), with a progress callback and cancellation between chunks.
+The executor only needs ``submit(fn, *args) -> Future``, so a distributed engine with a
+``concurrent.futures``-style interface can be plugged in.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import csv
+import functools
+import io
+import itertools
+import math
+import os
+import threading
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from magsea.core.element import (
+    MAGNET_TYPES,
+    ElementDesign,
+    _moments_cached,
+    _pair_torque,
+)
+from magsea.core.magnets import GRADE_REMANENCE_T, ForceCurve, box_pair_force_curve
+from magsea.core.requirements import THESIS_TABLE_2_2, RequirementSet
+from magsea.errors import CancelledError, DesignError, InputError, input_error
+
+#: Parameters a sweep can vary, with their allowed range.
+AXES: dict[str, tuple[float, float] | tuple[str, ...]] = {
+    "n_arms": (1, 64),
+    "free_travel_rad": (1e-4, math.pi),
+    "outer_radius_m": (0.005, 2.0),
+    "magnet_height_m": (0.0005, 0.5),
+    "remanence_t": (0.1, 1.6),
+    "grade": tuple(GRADE_REMANENCE_T),
+    "magnet_type": MAGNET_TYPES,
+}
+MAX_DESIGNS = 2_000_000
+ForceModel = Literal["scaled", "physics"]
+Sizing = Literal["eq2", "fixed"]
+
+_PARAM_COLUMNS = (
+    "magnet_type", "n_arms", "free_travel_rad", "beta_rad", "inner_radius_m", "outer_radius_m",
+    "magnet_width_m", "magnet_length_m", "magnet_height_m", "remanence_t",
+)  # fmt: skip
+_METRIC_COLUMNS = (
+    "torque_range_nm", "base_stiffness_nm_per_rad", "min_stiffness_nm_per_rad",
+    "max_stiffness_nm_per_rad", "dynamic_range", "magnet_count", "magnet_volume_m3",
+    "magnet_mass_kg", "element_mass_kg", "torque_density_nm_per_m3",
+    "stiffness_density_nm_per_rad_m3", "outer_diameter_m", "thickness_m",
+)  # fmt: skip
+
+
+class Executor(Protocol):
+    """What a sweep needs of an executor (``concurrent.futures.Executor`` fits)."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any) -> cf.Future[Any]:
+        """Schedule ``fn(*args)`` and return a future."""
+        ...
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """What to sweep.
+
+    Parameters
+    ----------
+    base : ElementDesign
+        Values of every parameter that is not swept.
+    grid : mapping of str to sequence, optional
+        Grid mode: the values of each axis; the sweep is their Cartesian product.
+    ranges : mapping of str to (low, high) or sequence of choices, optional
+        Random mode: numeric axes sampled uniformly in ``[low, high]`` (``n_arms``
+        as integers), categorical axes (``magnet_type``, ``grade``) from the choices.
+    samples : int, optional
+        Number of random designs.
+    seed : int, optional
+        Random seed.
+    points : int, optional
+        Deflection points per curve.
+    requirements : RequirementSet, optional
+        Default Okken (2021), Table 2.2.
+    sizing : {"eq2", "fixed"}, optional
+        Default ``"eq2"`` when ``outer_radius_m`` is swept, else ``"fixed"``.
+    force_model : {"scaled", "physics"}, optional
+    """
+
+    base: ElementDesign
+    grid: Mapping[str, Sequence[Any]] | None = None
+    ranges: Mapping[str, Sequence[Any]] | None = None
+    samples: int = 0
+    seed: int = 0
+    points: int = 201
+    requirements: RequirementSet = THESIS_TABLE_2_2
+    sizing: Sizing | None = None
+    force_model: ForceModel = "scaled"
+
+    def __post_init__(self) -> None:
+        if (self.grid is None) == (self.ranges is None):
+            raise InputError(
+                "Input sweep must give either grid or ranges; instead received "
+                + ("both." if self.grid is not None else "neither."),
+                field="grid",
+            )
+        axes = dict(self.grid or self.ranges or {})
+        if not axes:
+            raise input_error("axes", "name at least one axis", [])
+        if "grade" in axes and "remanence_t" in axes:
+            raise input_error("axes", "not hold both grade and remanence_t", sorted(axes))
+        for name, values in axes.items():
+            _check_axis(name, values, random=self.ranges is not None)
+        if self.ranges is not None and not 1 <= self.samples <= MAX_DESIGNS:
+            raise input_error("samples", f"lie in [1, {MAX_DESIGNS}]", self.samples)
+        if not 3 <= self.points <= 2001:
+            raise input_error("points", "lie in [3, 2001]", self.points)
+        if self.sizing not in (None, "eq2", "fixed"):
+            raise input_error("sizing", "be 'eq2' or 'fixed'", self.sizing)
+        if self.force_model not in ("scaled", "physics"):
+            raise input_error("force_model", "be 'scaled' or 'physics'", self.force_model)
+        if self.size > MAX_DESIGNS:
+            raise input_error("designs", f"number at most {MAX_DESIGNS}", self.size)
+
+    @functools.cached_property
+    def axes(self) -> tuple[str, ...]:
+        """Names of the swept parameters."""
+        return tuple((self.grid or self.ranges or {}).keys())
+
+    @property
+    def size(self) -> int:
+        """Number of designs in the sweep."""
+        if self.grid is not None:
+            return math.prod(len(v) for v in self.grid.values())
+        return self.samples
+
+    @property
+    def effective_sizing(self) -> Sizing:
+        """The sizing rule in force."""
+        if self.sizing is not None:
+            return self.sizing
+        return "eq2" if "outer_radius_m" in self.axes else "fixed"
+
+
+def _check_axis(name: str, values: Sequence[Any], *, random: bool) -> None:
+    if name not in AXES:
+        raise input_error("axis", f"be one of {', '.join(AXES)}", name, allowed=", ".join(AXES))
+    allowed = AXES[name]
+    if isinstance(values, str | bytes) or not isinstance(values, Sequence | np.ndarray):
+        raise input_error(name, "be a list of values", values)
+    if len(values) == 0:
+        raise input_error(name, "hold at least one value", list(values))
+    if isinstance(allowed[0], str):
+        for v in values:
+            if v not in allowed:
+                raise input_error(name, f"hold only {', '.join(map(str, allowed))}", v)
+        return
+    lo, hi = float(allowed[0]), float(allowed[1])
+    if random and len(values) != 2:
+        raise input_error(name, "be a [low, high] pair in random mode", list(values))
+    for v in values:
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, int | float | np.number)
+            or not math.isfinite(v)
+        ):
+            raise input_error(name, "hold finite numbers", v)
+        if not lo <= v <= hi:
+            raise input_error(
+                name, f"hold values in [{lo:g}, {hi:g}]", v, allowed=f"[{lo:g}, {hi:g}]"
+            )
+        if name == "n_arms" and not float(v).is_integer():
+            raise input_error(name, "hold integers", v)
+    if random and values[0] > values[1]:
+        raise input_error(name, f"have low <= high ({values[1]})", values[0])
+
+
+@dataclass
+class SweepResult:
+    """Rows of a finished sweep, one per design (dicts of plain values)."""
+
+    spec: SweepSpec
+    rows: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def columns(self) -> list[str]:
+        """Column names, in order."""
+        return list(self.rows[0]) if self.rows else list(_row_columns(self.spec))
+
+    def to_csv(self) -> str:
+        """The rows as CSV text."""
+        buf = io.StringIO()
+        writer = csv.DictWriter(buf, fieldnames=self.columns, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(self.rows)
+        return buf.getvalue()
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict (non-finite numbers become None)."""
+        return {"columns": self.columns, "rows": [_json_row(r) for r in self.rows]}
+
+
+def _json_row(row: Mapping[str, Any]) -> dict[str, Any]:
+    return {
+        k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()
+    }
+
+
+def _row_columns(spec: SweepSpec) -> list[str]:
+    verdicts = [f"pass_{r.metric}" for r in spec.requirements.requirements]
+    return [
+        "index",
+        *_PARAM_COLUMNS,
+        *_METRIC_COLUMNS,
+        *verdicts,
+        "all_passed",
+        "feasible",
+        "reason",
+    ]
+
+
+# -- building the designs -------------------------------------------------------------------
+def design_parameters(spec: SweepSpec) -> list[dict[str, Any]]:
+    """The swept parameter values of every design, in sweep order.
+
+    Examples
+    --------
+    >>> from magsea.core.presets import get_preset
+    >>> spec = SweepSpec(base=get_preset("okken2021-prototype"), grid={"n_arms": [2, 3]})
+    >>> [p["n_arms"] for p in design_parameters(spec)]
+    [2, 3]
+    """
+    if spec.grid is not None:
+        names = list(spec.grid)
+        return [
+            dict(zip(names, combo, strict=True)) for combo in itertools.product(*spec.grid.values())
+        ]
+    rng = np.random.default_rng(spec.seed)
+    assert spec.ranges is not None
+    columns: dict[str, list[Any]] = {}
+    for name, values in spec.ranges.items():
+        if isinstance(AXES[name][0], str):
+            columns[name] = [values[i] for i in rng.integers(0, len(values), spec.samples)]
+        elif name == "n_arms":
+            columns[name] = rng.integers(int(values[0]), int(values[1]) + 1, spec.samples).tolist()
+        else:
+            columns[name] = rng.uniform(float(values[0]), float(values[1]), spec.samples).tolist()
+    return [{n: columns[n][i] for n in columns} for i in range(spec.samples)]
+
+
+def _base_remanence(base: ElementDesign) -> float:
+    return base.force_curve.remanence_t or GRADE_REMANENCE_T["N52"]
+
+
+def _resolve_columns(spec: SweepSpec, params: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """Geometry of every design of a chunk, as arrays, from the base design and the rules."""
+    base = spec.base
+    count = len(params)
+
+    def column(name: str, default: Any, dtype: Any = float) -> NDArray[Any]:
+        if name in spec.axes:
+            return np.asarray([p[name] for p in params], dtype=dtype)
+        return np.full(count, default, dtype=dtype)
+
+    mtype = column("magnet_type", base.magnet_type, dtype=object)
+    n = column("n_arms", base.n_arms)
+    alpha = column("free_travel_rad", base.free_travel_rad)
+    r2 = column("outer_radius_m", base.outer_radius_m)
+    h = column("magnet_height_m", base.magnet_height_m)
+    if "grade" in spec.axes:
+        br = np.asarray([GRADE_REMANENCE_T[p["grade"]] for p in params])
+    else:
+        br = column("remanence_t", _base_remanence(base))
+    r1 = np.full(count, base.inner_radius_m)
+    width = np.full(count, base.magnet_width_m)
+    beta = np.pi / n - alpha
+    if spec.effective_sizing == "eq2":
+        box = (mtype == "box") & (beta > 0)
+        r1 = np.where(box, r2 / 2.0, r1)
+        width = np.where(box, r1 * np.tan(np.maximum(beta, 0.0) / 2.0), width)
+    return {
+        "magnet_type": mtype,
+        "n_arms": n,
+        "free_travel_rad": alpha,
+        "beta_rad": beta,
+        "inner_radius_m": r1,
+        "outer_radius_m": r2,
+        "magnet_width_m": width,
+        "magnet_length_m": r2 - r1,
+        "magnet_height_m": h,
+        "remanence_t": br,
+    }
+
+
+def _feasible(cols: Mapping[str, Any]) -> NDArray[np.bool_]:
+    """The checks of :meth:`ElementDesign.validate`, vectorised (geometry only)."""
+    n, alpha, beta = cols["n_arms"], cols["free_travel_rad"], cols["beta_rad"]
+    r1, r2, width = cols["inner_radius_m"], cols["outer_radius_m"], cols["magnet_width_m"]
+    ok = (alpha > 0) & (beta > 0) & (n >= 1) & (r1 > 0) & (r2 > r1) & (r2 <= 2.0)
+    ok &= cols["magnet_height_m"] > 0
+    box = cols["magnet_type"] == "box"
+    with np.errstate(invalid="ignore"):
+        fits = (width > 0) & (width <= r1 * np.tan(beta / 2.0) * (1 + 1e-9))
+    return ok & (~box | fits)
+
+
+def _reference_size(curve: ForceCurve, base: ElementDesign) -> tuple[float, float, float]:
+    if curve.magnet_size_m is not None:
+        return curve.magnet_size_m
+    return (base.magnet_width_m, base.magnet_length_m, base.magnet_height_m)
+
+
+def _physics_curve(g: Mapping[str, Any]) -> ForceCurve:
+    """Magpylib curve at 1 T for one design's magnets (arc: its mean tangential width)."""
+    if g["magnet_type"] == "box":
+        width = g["magnet_width_m"]
+    else:
+        width = 0.5 * (g["inner_radius_m"] + g["outer_radius_m"]) * g["beta_rad"]
+    return box_pair_force_curve(
+        width_m=round(float(width), 9),
+        length_m=round(float(g["magnet_length_m"]), 9),
+        height_m=round(float(g["magnet_height_m"]), 9),
+        remanence_t=1.0,
+    )
+
+
+def _design_of(spec: SweepSpec, g: Mapping[str, Any]) -> ElementDesign:
+    base = spec.base
+    return ElementDesign(
+        force_curve=base.force_curve,
+        magnet_type=g["magnet_type"],
+        n_arms=int(g["n_arms"]),
+        free_travel_rad=float(g["free_travel_rad"]),
+        inner_radius_m=float(g["inner_radius_m"]),
+        outer_radius_m=float(g["outer_radius_m"]),
+        magnet_width_m=float(g["magnet_width_m"]),
+        magnet_height_m=float(g["magnet_height_m"]),
+        thickness_scale=base.thickness_scale,
+        parallel_stiffness_nm_per_rad=base.parallel_stiffness_nm_per_rad,
+    )
+
+
+def _reason(spec: SweepSpec, g: Mapping[str, Any]) -> str:
+    """Why a design is infeasible, in the words of :meth:`ElementDesign.validate`."""
+    try:
+        _design_of(spec, g)
+    except DesignError as exc:
+        return str(exc)
+    return "Design is outside the sweep's feasible region."  # pragma: no cover
+
+
+# -- vectorised evaluation -------------------------------------------------------------------
+def evaluate_designs(
+    curve: ForceCurve,
+    magnet_type: str,
+    *,
+    n_arms: NDArray[np.float64],
+    free_travel_rad: NDArray[np.float64],
+    inner_radius_m: NDArray[np.float64],
+    outer_radius_m: NDArray[np.float64],
+    scale: NDArray[np.float64],
+    parallel_stiffness_nm_per_rad: float = 0.0,
+    points: int = 201,
+) -> dict[str, NDArray[np.float64]]:
+    """Torque and stiffness curves of many designs sharing one force curve.
+
+    Parameters
+    ----------
+    curve : ForceCurve
+        The shared force curve.
+    magnet_type : {"box", "arc"}
+    n_arms, free_travel_rad, inner_radius_m, outer_radius_m, scale : ndarray, shape (d,)
+        Per design; ``scale`` multiplies the torque (thickness, area, remanence).
+    parallel_stiffness_nm_per_rad : float, optional
+    points : int, optional
+        Deflection points per curve, ends included.
+
+    Returns
+    -------
+    dict
+        ``deflection_rad``, ``torque_nm``, ``stiffness_nm_per_rad`` of shape (d, points),
+        ``base_stiffness_nm_per_rad`` of shape (d,).
+
+    Examples
+    --------
+    >>> from magsea.core.presets import get_preset
+    >>> d = get_preset("okken2021-prototype")
+    >>> out = evaluate_designs(d.force_curve, "box", n_arms=np.array([3.0]),
+    ...     free_travel_rad=np.array([d.free_travel_rad]), inner_radius_m=np.array([0.03]),
+    ...     outer_radius_m=np.array([0.06]), scale=np.array([1.0]), points=5)
+    >>> round(float(out["torque_nm"][0, -1]), 3)
+    11.382
+    """
+    moments = _moments_cached(curve, magnet_type)
+    alpha = free_travel_rad[:, None]
+    r1 = inner_radius_m[:, None]
+    r2 = outer_radius_m[:, None]
+    frac = np.linspace(0.0, 1.0, points)[None, :]
+    theta = 2.0 * alpha * frac
+    t, dt = _pair_torque(moments, magnet_type, theta, r1, r2)
+    gain = (n_arms * scale)[:, None]
+    torque = gain * (t[:, ::-1] - t)
+    stiffness = -gain * (dt[:, ::-1] + dt)
+    delta = alpha * (2.0 * frac - 1.0)
+    _, dt0 = _pair_torque(moments, magnet_type, free_travel_rad, inner_radius_m, outer_radius_m)
+    kp = parallel_stiffness_nm_per_rad
+    return {
+        "deflection_rad": delta,
+        "torque_nm": torque + kp * delta,
+        "stiffness_nm_per_rad": stiffness + kp,
+        "base_stiffness_nm_per_rad": -2.0 * n_arms * scale * dt0 + kp,
+    }
+
+
+def _evaluate_chunk(
+    spec: SweepSpec, indexed: Sequence[tuple[int, dict[str, Any]]]
+) -> list[dict[str, Any]]:
+    """Rows of a chunk of designs (runs in a worker)."""
+    base = spec.base
+    cols = _resolve_columns(spec, [p for _, p in indexed])
+    count = len(indexed)
+    feasible = _feasible(cols)
+    # the torque factor of each design: stacking, and the force model's scaling
+    scale = np.full(count, base.thickness_scale)
+    curves: list[ForceCurve] = [base.force_curve] * count
+    if spec.force_model == "scaled":
+        _, b0, h0 = _reference_size(base.force_curve, base)
+        area = cols["magnet_length_m"] * cols["magnet_height_m"] / (b0 * h0)
+        scale = scale * area * (cols["remanence_t"] / _base_remanence(base)) ** 2
+    else:
+        for j in np.flatnonzero(feasible):
+            curves[j] = _physics_curve({k: v[j] for k, v in cols.items()})
+        scale = scale * cols["remanence_t"] ** 2
+    metrics = {name: np.full(count, np.nan) for name in _METRIC_COLUMNS}
+    groups: dict[tuple[ForceCurve, str], list[int]] = {}
+    for j in np.flatnonzero(feasible):
+        groups.setdefault((curves[j], cols["magnet_type"][j]), []).append(int(j))
+    for (curve, mtype), members in groups.items():
+        sel = np.asarray(members)
+        part = _group_metrics(spec, curve, mtype, {k: v[sel] for k, v in cols.items()}, scale[sel])
+        for name, values in part.items():
+            metrics[name][sel] = values
+    metrics["free_travel_rad"] = cols["free_travel_rad"]
+    passes = {}
+    for req in spec.requirements.requirements:
+        value = metrics[req.metric]
+        ok = feasible.copy()
+        if req.minimum is not None:
+            ok &= value >= req.minimum
+        if req.maximum is not None:
+            ok &= value <= req.maximum
+        passes[f"pass_{req.metric}"] = ok
+    all_ok = np.logical_and.reduce([feasible, *passes.values()])
+    table = {c: cols[c].tolist() for c in _PARAM_COLUMNS}
+    table["n_arms"] = [int(v) for v in table["n_arms"]]
+    table.update({c: metrics[c].tolist() for c in _METRIC_COLUMNS})
+    table["magnet_count"] = [int(v) if v == v else None for v in table["magnet_count"]]
+    table.update({c: v.tolist() for c, v in passes.items()})
+    table["all_passed"] = all_ok.tolist()
+    table["feasible"] = feasible.tolist()
+    table["reason"] = [
+        "" if ok else _reason(spec, {k: v[j] for k, v in cols.items()})
+        for j, ok in enumerate(table["feasible"])
+    ]
+    names = list(table)
+    rows = []
+    for pos, (i, _) in enumerate(indexed):
+        row = {"index": i}
+        row.update({name: table[name][pos] for name in names})
+        rows.append(row)
+    return rows
+
+
+def _group_metrics(
+    spec: SweepSpec,
+    curve: ForceCurve,
+    magnet_type: str,
+    cols: Mapping[str, NDArray[Any]],
+    scale: NDArray[np.float64],
+) -> dict[str, NDArray[np.float64]]:
+    """Metrics of designs sharing a force curve and magnet type."""
+    base = spec.base
+    n, alpha = cols["n_arms"], cols["free_travel_rad"]
+    r1, r2 = cols["inner_radius_m"], cols["outer_radius_m"]
+    out = evaluate_designs(
+        curve, magnet_type, n_arms=n, free_travel_rad=alpha, inner_radius_m=r1,
+        outer_radius_m=r2, scale=scale,
+        parallel_stiffness_nm_per_rad=base.parallel_stiffness_nm_per_rad, points=spec.points,
+    )  # fmt: skip
+    k = out["stiffness_nm_per_rad"]
+    torque_range = np.max(np.abs(out["torque_nm"]), axis=1)
+    k0 = out["base_stiffness_nm_per_rad"]
+    k_max = np.max(k, axis=1)
+    h = cols["magnet_height_m"] * base.thickness_scale
+    if magnet_type == "box":
+        one = cols["magnet_width_m"] * (r2 - r1) * h
+    else:
+        one = 0.5 * cols["beta_rad"] * (r2**2 - r1**2) * h
+    volume = 2.0 * n * one
+    mass = volume * base.magnet_density_kg_per_m3
+    return {
+        "torque_range_nm": torque_range,
+        "base_stiffness_nm_per_rad": k0,
+        "min_stiffness_nm_per_rad": np.min(k, axis=1),
+        "max_stiffness_nm_per_rad": k_max,
+        "dynamic_range": np.divide(k_max, k0, out=np.full_like(k0, np.inf), where=k0 > 0),
+        "magnet_count": 2 * n,
+        "magnet_volume_m3": volume,
+        "magnet_mass_kg": mass,
+        "element_mass_kg": mass + base.structure_mass_kg,
+        "torque_density_nm_per_m3": torque_range / volume,
+        "stiffness_density_nm_per_rad_m3": k0 / volume,
+        "outer_diameter_m": 2.0 * (r2 + base.rim_width_m),
+        "thickness_m": h + base.axial_margin_m,
+    }
+
+
+# -- running ---------------------------------------------------------------------------------
+class InlineExecutor:
+    """Runs each task in the calling thread (small sweeps, tests, debugging)."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any) -> cf.Future[Any]:
+        """Run ``fn(*args)`` now and return a finished future."""
+        future: cf.Future[Any] = cf.Future()
+        try:
+            future.set_result(fn(*args))
+        except BaseException as exc:  # handed to the caller through the future
+            future.set_exception(exc)
+        return future
+
+
+def run_sweep(
+    spec: SweepSpec,
+    *,
+    progress: Callable[[float], None] | None = None,
+    cancel: threading.Event | Callable[[], bool] | None = None,
+    executor: Executor | None = None,
+    chunk_size: int = 4096,
+) -> SweepResult:
+    """Evaluate every design of a sweep.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        What to sweep.
+    progress : callable, optional
+        Called with the finished fraction (0..1) after each chunk.
+    cancel : threading.Event or callable, optional
+        When set (or returning True), the sweep stops and raises
+        :class:`~magsea.errors.CancelledError`.
+    executor : Executor, optional
+        Where chunks run. Default: a pool of local processes for sweeps larger than
+        two chunks, otherwise the calling thread.
+    chunk_size : int, optional
+        Designs per chunk.
+
+    Returns
+    -------
+    SweepResult
+
+    Examples
+    --------
+    >>> from magsea.core.presets import get_preset
+    >>> spec = SweepSpec(base=get_preset("okken2021-prototype"), grid={"n_arms": [3, 9]})
+    >>> [r["feasible"] for r in run_sweep(spec).rows]
+    [True, False]
+    """
+    if not 1 <= chunk_size <= 1_000_000:
+        raise input_error("chunk_size", "lie in [1, 1000000]", chunk_size)
+    is_cancelled = _cancel_check(cancel)
+    indexed = list(enumerate(design_parameters(spec)))
+    chunks = [indexed[i : i + chunk_size] for i in range(0, len(indexed), chunk_size)]
+    own_pool = None
+    if executor is None:
+        if len(chunks) > 2 and spec.force_model == "scaled":
+            workers = max(1, min(len(chunks), os.cpu_count() or 1))
+            own_pool = cf.ProcessPoolExecutor(max_workers=workers)
+            executor = own_pool
+        else:
+            executor = InlineExecutor()
+    result = SweepResult(spec=spec)
+    try:
+        pending = _submit_window(executor, spec, chunks)
+        for done, future in enumerate(pending, start=1):
+            if is_cancelled():
+                for f in pending:
+                    f.cancel()
+                raise CancelledError("The sweep was cancelled.", field="sweep")
+            result.rows.extend(future.result())
+            if progress is not None:
+                progress(done / len(chunks))
+        if progress is not None and not chunks:
+            progress(1.0)
+    finally:
+        if own_pool is not None:
+            own_pool.shutdown(wait=True, cancel_futures=True)
+    return result
+
+
+def _submit_window(
+    executor: Executor, spec: SweepSpec, chunks: Sequence[Sequence[tuple[int, dict[str, Any]]]]
+) -> list[cf.Future[Any]]:
+    if isinstance(executor, InlineExecutor):
+        return [_LazyFuture(spec, chunk) for chunk in chunks]  # type: ignore[misc]
+    return [executor.submit(_evaluate_chunk, spec, chunk) for chunk in chunks]
+
+
+class _LazyFuture:
+    """Evaluates its chunk when asked, so inline sweeps stay cancellable between chunks."""
+
+    def __init__(self, spec: SweepSpec, chunk: Sequence[tuple[int, dict[str, Any]]]) -> None:
+        self._spec, self._chunk = spec, chunk
+
+    def result(self) -> list[dict[str, Any]]:
+        return _evaluate_chunk(self._spec, self._chunk)
+
+    def cancel(self) -> bool:
+        return True
+
+
+def _cancel_check(cancel: threading.Event | Callable[[], bool] | None) -> Callable[[], bool]:
+    if cancel is None:
+        return lambda: False
+    if isinstance(cancel, threading.Event):
+        return cancel.is_set
+    return cancel
+
+
+def sweep_from_dict(base: ElementDesign, data: Mapping[str, Any]) -> SweepSpec:
+    """Build a :class:`SweepSpec` from a JSON-style dict (the API's and CLI's input).
+
+    Keys: ``grid`` or ``ranges`` (+ ``samples``, ``seed``), ``points``, ``sizing``,
+    ``force_model``, ``requirements`` (a :meth:`RequirementSet.to_dict`).
+
+    Examples
+    --------
+    >>> from magsea.core.presets import get_preset
+    >>> sweep_from_dict(get_preset("okken2021-prototype"), {"grid": {"n_arms": [2, 3]}}).size
+    2
+    """
+    known = {"grid", "ranges", "samples", "seed", "points", "sizing", "force_model", "requirements"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise input_error("sweep", f"have only the keys {', '.join(sorted(known))}", unknown[0])
+    reqs = data.get("requirements")
+    return SweepSpec(
+        base=base,
+        grid=data.get("grid"),
+        ranges=data.get("ranges"),
+        samples=int(data.get("samples", 0)),
+        seed=int(data.get("seed", 0)),
+        points=int(data.get("points", 201)),
+        requirements=RequirementSet.from_dict(reqs) if reqs else THESIS_TABLE_2_2,
+        sizing=data.get("sizing"),
+        force_model=data.get("force_model", "scaled"),
+    )
+
+
+def iter_values(low: float, high: float, count: int) -> list[float]:
+    """``count`` evenly spaced values from ``low`` to ``high`` (for grid axes).
+
+    Examples
+    --------
+    >>> iter_values(1, 2, 3)
+    [1.0, 1.5, 2.0]
+    """
+    if not 1 <= count <= 100_000:
+        raise input_error("count", "lie in [1, 100000]", count)
+    return np.linspace(low, high, count).tolist()
+
+
+__all__ = (
+    "AXES", "Executor", "InlineExecutor", "SweepResult", "SweepSpec", "design_parameters",
+    "evaluate_designs", "iter_values", "run_sweep", "sweep_from_dict",
+)  # fmt: skip
