@@ -1,0 +1,275 @@
+"""The FastAPI application factory.
+
+``create_app(settings)`` builds the app: the REST and websocket API under ``/api``,
+OpenAPI at ``/openapi.json`` and ``/docs``, the static frontend at ``/`` and the
+bundled plotly.js at ``/vendor/plotly.min.js``. The lifespan migrates the database,
+seeds the built-in rows, marks jobs a previous process left running as interrupted,
+starts the job runner and the app services, and stops them all again.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+from collections.abc import AsyncIterator, Callable
+from contextlib import AbstractAsyncContextManager, AsyncExitStack, asynccontextmanager
+from pathlib import Path
+from typing import Any
+
+from fastapi import APIRouter, Depends, FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import FileResponse
+from fastapi.staticfiles import StaticFiles
+from starlette.concurrency import run_in_threadpool
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from magsea import __version__
+from magsea.api.deps import AppContext, authorize
+from magsea.api.errors import error_body, install_error_handlers
+from magsea.api.jobs import JobManager
+from magsea.config import Settings
+from magsea.db import repo
+from magsea.db.migrate import current_revision, upgrade
+from magsea.db.seed import seed_builtins
+from magsea.db.session import make_engine, make_session_factory, session_scope
+
+log = logging.getLogger("magsea.api")
+
+# --- THE ROUTER LIST -------------------------------------------------------------------
+# Every module here defines ``router`` (an APIRouter without the /api prefix). They are
+# mounted under /api in this order, which is also the order of /docs. A module that
+# does not exist (yet) is skipped, so areas can land independently.
+API_ROUTE_MODULES: tuple[str, ...] = (
+    "magsea.api.routes.health",
+    "magsea.api.routes.magnets",
+    "magsea.api.routes.element",
+    "magsea.api.routes.designs",
+    "magsea.api.routes.requirement_sets",
+    "magsea.api.routes.sweeps",
+    "magsea.api.routes.control",
+    "magsea.api.routes.simulations",
+    "magsea.api.routes.paper",
+    "magsea.api.routes.bench",
+    "magsea.api.routes.sessions",
+)
+
+# --- THE SERVICE HOOK ------------------------------------------------------------------
+# "module:function" entries; ``function(app, context)`` returns an async context manager
+# that starts a service on enter (store it in ``context.services[name]``) and stops it
+# on exit. They start after the database and job runner, and stop before them. A
+# module that does not exist (yet) is skipped.
+LIFESPAN_SERVICES: tuple[str, ...] = ()  # e.g. ("magsea.bench.service:lifespan",)
+
+ServiceHook = Callable[[FastAPI, AppContext], AbstractAsyncContextManager[Any]]
+
+_DESCRIPTION = """\
+REST and websocket API of magsea: element design (force curves, torque and stiffness
+curves, fits, requirement checks, sweeps), control (LQR, gain schedules, simulations)
+and storage of magnet datasets, designs, requirement sets and results.
+
+All quantities are SI; every field name carries its unit (`outer_radius_m`,
+`torque_nm`, `stiffness_nm_per_rad`). Errors always have the shape
+`{"error": {"code", "message", "field", "details"}}`.
+
+**API token.** When the server is started with an API token (`MAGSEA_API_TOKEN`),
+every request that changes state (POST, PUT, PATCH, DELETE; the pure computations
+`/api/element/curve`, `/api/control/lqr`, `/api/control/schedule` and
+`/api/magnets/physics` without `"save": true` excepted) needs
+`Authorization: Bearer <token>`. Reads stay open from the loopback interface; from
+other hosts they need the token too. Websockets accept `?token=<token>`.
+"""
+
+
+def _import_optional(name: str) -> Any | None:
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as exc:
+        if exc.name != name:
+            raise
+        return None
+
+
+def _load_routers() -> list[APIRouter]:
+    routers = []
+    for name in API_ROUTE_MODULES:
+        module = _import_optional(name)
+        if module is not None:
+            routers.append(module.router)
+    return routers
+
+
+def _load_service_hooks() -> list[ServiceHook]:
+    hooks = []
+    for entry in LIFESPAN_SERVICES:
+        module_name, _, attr = entry.partition(":")
+        module = _import_optional(module_name)
+        if module is not None:
+            hooks.append(getattr(module, attr))
+    return hooks
+
+
+class BodySizeLimit:
+    """Refuse request bodies over ``max_bytes`` with a 413 in the error shape."""
+
+    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+        self.app = app
+        self.max_bytes = max_bytes
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        for key, value in scope.get("headers", []):
+            if key == b"content-length":
+                try:
+                    too_big = int(value) > self.max_bytes
+                except ValueError:
+                    too_big = False
+                if too_big:
+                    await self._refuse(send)
+                    return
+        received = 0
+        response_started = False
+
+        async def limited_receive() -> Message:
+            nonlocal received
+            message = await receive()
+            if message["type"] == "http.request":
+                received += len(message.get("body", b""))
+                if received > self.max_bytes:
+                    raise _TooLarge
+            return message
+
+        async def tracking_send(message: Message) -> None:
+            nonlocal response_started
+            if message["type"] == "http.response.start":
+                response_started = True
+            await send(message)
+
+        try:
+            await self.app(scope, limited_receive, tracking_send)
+        except _TooLarge:
+            if not response_started:
+                await self._refuse(send)
+
+    async def _refuse(self, send: Send) -> None:
+        import json
+
+        body = json.dumps(
+            error_body(
+                "payload_too_large",
+                f"The request body must be at most {self.max_bytes} bytes; it is larger.",
+                "body",
+                {"max_bytes": self.max_bytes},
+            )
+        ).encode()
+        await send(
+            {
+                "type": "http.response.start",
+                "status": 413,
+                "headers": [
+                    (b"content-type", b"application/json"),
+                    (b"content-length", str(len(body)).encode()),
+                ],
+            }
+        )
+        await send({"type": "http.response.body", "body": body})
+
+
+class _TooLarge(Exception):
+    pass
+
+
+def _prepare_database(context: AppContext) -> None:
+    settings = context.settings
+    upgrade(context.engine, settings.resolved_migrations_dir)
+    context.migration_revision = current_revision(context.engine)
+    with session_scope(context.session_factory) as session:
+        interrupted = repo.mark_unfinished_jobs_interrupted(session)
+        seed_builtins(session)
+    if interrupted:
+        log.warning("marked %d job(s) of a previous run as interrupted", interrupted)
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """Build the magsea application.
+
+    Parameters
+    ----------
+    settings : Settings, optional
+        Defaults to ``Settings()`` (environment variables with the ``MAGSEA_`` prefix).
+    """
+    settings = settings or Settings()
+    engine = make_engine(settings.resolved_database_url)
+    session_factory = make_session_factory(engine)
+    jobs = JobManager(session_factory, workers=settings.job_workers)
+    context = AppContext(
+        settings=settings, engine=engine, session_factory=session_factory, jobs=jobs
+    )
+    hooks = _load_service_hooks()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        await run_in_threadpool(_prepare_database, context)
+        jobs.start()
+        try:
+            async with AsyncExitStack() as stack:
+                # App services (e.g. the bench acquisition) start here and stop on exit.
+                for hook in hooks:
+                    await stack.enter_async_context(hook(app, context))
+                yield
+        finally:
+            await run_in_threadpool(jobs.shutdown)
+            engine.dispose()
+
+    app = FastAPI(
+        title="magsea",
+        version=__version__,
+        summary="Design studio and test bench for magnetic non-linear series elastic actuators.",
+        description=_DESCRIPTION,
+        docs_url="/docs",
+        redoc_url=None,
+        openapi_url="/openapi.json",
+        lifespan=lifespan,
+    )
+    app.state.magsea = context
+    install_error_handlers(app)
+
+    api = APIRouter(prefix="/api", dependencies=[Depends(authorize)])
+    for router in _load_routers():
+        api.include_router(router)
+    app.include_router(api)
+
+    _mount_static(app, settings)
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_request_bytes)
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["*"],
+            allow_headers=["*"],
+        )
+    return app
+
+
+def plotly_js_path() -> Path | None:
+    """The plotly.min.js bundled with the ``plotly`` Python package, if installed."""
+    try:
+        import plotly
+    except ImportError:
+        return None
+    path = Path(plotly.__file__).resolve().parent / "package_data" / "plotly.min.js"
+    return path if path.is_file() else None
+
+
+def _mount_static(app: FastAPI, settings: Settings) -> None:
+    plotly_js = plotly_js_path()
+    if plotly_js is not None:
+
+        @app.get("/vendor/plotly.min.js", include_in_schema=False)
+        def plotly_bundle() -> FileResponse:
+            return FileResponse(plotly_js, media_type="text/javascript")
+
+    frontend = settings.resolved_frontend_dir
+    if frontend.is_dir():
+        app.mount("/", StaticFiles(directory=frontend, html=True), name="frontend")

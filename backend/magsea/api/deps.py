@@ -1,0 +1,128 @@
+"""Request dependencies: settings, a database session per request, the job runner,
+and the API-token check.
+
+Token rule (when ``Settings.api_token`` is set): every request that changes state
+(POST, PUT, PATCH, DELETE, except the pure computations listed in
+:data:`COMPUTE_ONLY_PATHS`) needs ``Authorization: Bearer <token>``; reads need it
+only from clients that are not on the loopback interface. Websockets may pass the
+token as ``?token=...`` since browsers cannot set headers on them.
+"""
+
+from __future__ import annotations
+
+import hmac
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Annotated, Any
+
+from fastapi import Depends
+from sqlalchemy import Engine
+from sqlalchemy.orm import Session, sessionmaker
+from starlette.requests import HTTPConnection
+
+from magsea.api.errors import UnauthorizedError
+from magsea.api.jobs import JobManager
+from magsea.config import Settings
+from magsea.db.session import session_scope
+
+#: POST routes that compute and return a result without storing anything.
+COMPUTE_ONLY_PATHS = frozenset(
+    {
+        "/api/element/curve",
+        "/api/control/lqr",
+        "/api/control/schedule",
+        # Stores only with "save": true, and then checks the token itself.
+        "/api/magnets/physics",
+    }
+)
+_SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
+_LOOPBACK = frozenset({"127.0.0.1", "::1", "localhost"})
+
+
+@dataclass
+class AppContext:
+    """What the app holds for its lifetime (``app.state.magsea``)."""
+
+    settings: Settings
+    engine: Engine
+    session_factory: sessionmaker[Session]
+    jobs: JobManager
+    #: Services started in the lifespan (e.g. the bench acquisition), by name.
+    services: dict[str, Any] = field(default_factory=dict)
+    migration_revision: str | None = None
+
+
+def get_context(conn: HTTPConnection) -> AppContext:
+    """The application context."""
+    return conn.app.state.magsea  # type: ignore[no-any-return]
+
+
+def get_settings(conn: HTTPConnection) -> Settings:
+    """The application's settings."""
+    return get_context(conn).settings
+
+
+def get_session(conn: HTTPConnection) -> Iterator[Session]:
+    """A session for one request, committed when the route returns without error."""
+    with session_scope(get_context(conn).session_factory) as session:
+        yield session
+
+
+def get_jobs(conn: HTTPConnection) -> JobManager:
+    """The background job runner."""
+    return get_context(conn).jobs
+
+
+def _token_matches(expected: str, given: str | None) -> bool:
+    return given is not None and hmac.compare_digest(expected.encode(), given.encode())
+
+
+def is_loopback(conn: HTTPConnection) -> bool:
+    """Whether the client connects from the loopback interface."""
+    host = conn.client.host if conn.client else ""
+    return host in _LOOPBACK or host.startswith("127.")
+
+
+def check_token(conn: HTTPConnection, *, changes_state: bool, given: str | None) -> None:
+    """Raise :class:`UnauthorizedError` when the request needs the token and lacks it."""
+    expected = get_settings(conn).api_token_value
+    if expected is None:
+        return
+    if not changes_state and is_loopback(conn):
+        return
+    if not _token_matches(expected, given):
+        what = "changes state" if changes_state else "comes from outside the loopback interface"
+        msg = f"This request {what} and needs the API token: send 'Authorization: Bearer <token>'."
+        raise UnauthorizedError(msg, field="Authorization")
+
+
+def bearer_token(conn: HTTPConnection) -> str | None:
+    """The token of an ``Authorization: Bearer`` header (or ``?token=`` on websockets)."""
+    header = conn.headers.get("authorization", "")
+    scheme, _, value = header.partition(" ")
+    if scheme.lower() == "bearer" and value.strip():
+        return value.strip()
+    if conn.scope["type"] == "websocket":
+        return conn.query_params.get("token")
+    return None
+
+
+def authorize(conn: HTTPConnection) -> None:
+    """Router-level dependency enforcing the token rule of this module."""
+    if conn.scope["type"] == "websocket":
+        check_token(conn, changes_state=False, given=bearer_token(conn))
+        return
+    method = conn.scope.get("method", "GET")
+    changes_state = method not in _SAFE_METHODS and conn.url.path not in COMPUTE_ONLY_PATHS
+    check_token(conn, changes_state=changes_state, given=bearer_token(conn))
+
+
+def require_write_token(conn: HTTPConnection) -> None:
+    """Enforce the token for a compute route that was asked to store its result."""
+    check_token(conn, changes_state=True, given=bearer_token(conn))
+
+
+SessionDep = Annotated[Session, Depends(get_session, scope="function")]
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+JobsDep = Annotated[JobManager, Depends(get_jobs)]
+ContextDep = Annotated[AppContext, Depends(get_context)]

@@ -1,0 +1,190 @@
+"""The one place where errors become HTTP responses.
+
+Every error leaves the API as ``{"error": {"code", "message", "field", "details"}}``:
+core exceptions (``magsea.errors``), request validation, unknown routes, oversized
+bodies and anything unexpected (a 500 without a traceback; the traceback goes to
+the log only).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from magsea.errors import (
+    CancelledError,
+    ConflictError,
+    ControlError,
+    DataError,
+    DesignError,
+    DeviceError,
+    InputError,
+    MagseaError,
+    NotFoundError,
+)
+
+log = logging.getLogger("magsea.api")
+
+#: (exception class, HTTP status, error code), most specific first.
+ERROR_MAP: tuple[tuple[type[MagseaError], int, str], ...] = (
+    (DesignError, 422, "design_error"),
+    (DataError, 422, "data_error"),
+    (ControlError, 422, "control_error"),
+    (InputError, 422, "invalid_input"),
+    (NotFoundError, 404, "not_found"),
+    (ConflictError, 409, "conflict"),
+    (DeviceError, 503, "device_error"),
+    (CancelledError, 409, "cancelled"),
+)
+
+_HTTP_CODES = {
+    400: "bad_request",
+    401: "unauthorized",
+    403: "forbidden",
+    404: "not_found",
+    405: "method_not_allowed",
+    409: "conflict",
+    413: "payload_too_large",
+    415: "unsupported_media_type",
+    422: "invalid_input",
+    503: "unavailable",
+}
+
+
+class PayloadTooLargeError(MagseaError):
+    """A request body or upload exceeds the configured limit."""
+
+
+class UnauthorizedError(MagseaError):
+    """A request needs the API token and did not carry it."""
+
+
+def error_body(
+    code: str, message: str, field: str | None = None, details: Any = None
+) -> dict[str, Any]:
+    """Build the error document."""
+    return {"error": {"code": code, "message": message, "field": field, "details": details}}
+
+
+def _jsonable(value: Any) -> Any:
+    """Turn a value into something JSON can carry (NaN and inf become strings)."""
+    if value is None or isinstance(value, bool | int | str):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else repr(value)
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, bytes):
+        return value[:200].decode("utf-8", "replace")
+    return str(value)
+
+
+def status_for(exc: MagseaError) -> tuple[int, str]:
+    """Return the HTTP status and error code for a core exception."""
+    if isinstance(exc, PayloadTooLargeError):
+        return 413, "payload_too_large"
+    if isinstance(exc, UnauthorizedError):
+        return 401, "unauthorized"
+    for cls, status, code in ERROR_MAP:
+        if isinstance(exc, cls):
+            return status, code
+    return 400, "bad_request"
+
+
+def magsea_error_response(exc: MagseaError) -> JSONResponse:
+    """Render a core exception."""
+    status, code = status_for(exc)
+    details: dict[str, Any] = {}
+    if exc.value is not None:
+        details["value"] = _jsonable(exc.value)
+    if exc.allowed is not None:
+        details["allowed"] = exc.allowed
+    if exc.details is not None:
+        details["details"] = _jsonable(exc.details)
+    headers = {"WWW-Authenticate": "Bearer"} if status == 401 else None
+    return JSONResponse(
+        error_body(code, exc.message, exc.field, details or None), status, headers=headers
+    )
+
+
+def _field_name(loc: tuple[Any, ...] | list[Any]) -> str | None:
+    parts = [str(p) for p in loc]
+    if parts and parts[0] in ("body", "query", "path", "header", "cookie", "form"):
+        parts = parts[1:]
+    return ".".join(parts) or None
+
+
+def _validation_message(field: str | None, err: dict[str, Any]) -> str:
+    name = field or "body"
+    kind = err.get("type", "")
+    text = str(err.get("msg", "is invalid"))
+    if kind == "missing":
+        return f"Input {name} is required; it is missing."
+    if kind in ("json_invalid", "json_type"):
+        return f"The request body is not valid JSON ({text})."
+    if text.startswith("Input should "):
+        requirement = "must " + text[len("Input should ") :]
+    elif text.startswith("Value error, "):
+        return text[len("Value error, ") :]
+    else:
+        requirement = "is invalid: " + text[0].lower() + text[1:] if text else "is invalid"
+    value = err.get("input")
+    shown = _jsonable(value)
+    if isinstance(shown, dict | list):
+        return f"Input {name} {requirement}."
+    return f"Input {name} {requirement}; instead received {shown!r}."
+
+
+def validation_error_response(exc: RequestValidationError) -> JSONResponse:
+    """Render a request validation error; the first problem is the message."""
+    errors = list(exc.errors())
+    details = [
+        {
+            "field": _field_name(e.get("loc", ())),
+            "type": e.get("type"),
+            "message": _validation_message(_field_name(e.get("loc", ())), e),
+        }
+        for e in errors
+    ]
+    first = errors[0] if errors else {}
+    field = _field_name(first.get("loc", ()))
+    message = _validation_message(field, first) if first else "The request is invalid."
+    return JSONResponse(error_body("invalid_input", message, field, details), 422)
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    """Register every handler on ``app``."""
+
+    @app.exception_handler(MagseaError)
+    async def _magsea(_request: Request, exc: MagseaError) -> JSONResponse:
+        return magsea_error_response(exc)
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation(_request: Request, exc: RequestValidationError) -> JSONResponse:
+        return validation_error_response(exc)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(_request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        code = _HTTP_CODES.get(exc.status_code, "error")
+        message = str(exc.detail) if exc.detail else code.replace("_", " ")
+        if exc.status_code == 404 and message == "Not Found":
+            message = "No such route or object."
+        return JSONResponse(
+            error_body(code, message), exc.status_code, headers=getattr(exc, "headers", None)
+        )
+
+    @app.exception_handler(Exception)
+    async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
+        log.exception("unexpected error in %s %s", request.method, request.url.path)
+        return JSONResponse(
+            error_body("internal", f"Internal error ({exc.__class__.__name__}); see the log."),
+            500,
+        )

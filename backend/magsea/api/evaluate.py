@@ -1,0 +1,160 @@
+"""Building designs from API input and evaluating them (shared by several routes)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from magsea.api.schemas.element import DesignSource, ElementCurveIn, RequirementSetIn
+from magsea.core.element import ElementDesign, element_curve, element_metrics
+from magsea.core.fitting import fit_polynomial
+from magsea.core.magnets import ForceCurve
+from magsea.core.presets import get_preset
+from magsea.core.requirements import THESIS_TABLE_2_2, RequirementSet, evaluate
+from magsea.db import repo
+from magsea.errors import InputError, MagseaError
+
+_DESIGN_FIELDS = frozenset(
+    {
+        "magnet_type",
+        "n_arms",
+        "free_travel_rad",
+        "inner_radius_m",
+        "outer_radius_m",
+        "magnet_width_m",
+        "magnet_height_m",
+        "thickness_scale",
+        "parallel_stiffness_nm_per_rad",
+        "magnet_density_kg_per_m3",
+        "rim_width_m",
+        "axial_margin_m",
+        "structure_mass_kg",
+        "magnet_length_m",
+        "beta_rad",
+        "force_curve",
+    }
+)
+
+
+def _prefixed(exc: MagseaError, prefix: str) -> MagseaError:
+    """Point the error's field at the request path (``outer_radius_m`` -> ``design.…``)."""
+    if exc.field and exc.field.split("[")[0].split(".")[0] in _DESIGN_FIELDS:
+        exc.field = f"{prefix}.{exc.field}"
+    return exc
+
+
+def dataset_curve(session: Session, magnet_id: int) -> ForceCurve:
+    """The stored force curve ``magnet_id`` as a core object."""
+    record = repo.get_magnet_dataset(session, dataset_id=magnet_id)
+    params = record.parameters or {}
+    return ForceCurve.from_dict(
+        {
+            "gaps_m": record.gaps_m,
+            "forces_n": record.forces_n,
+            "source": record.source,
+            "label": record.label,
+            "scale": record.scale,
+            "magnet_size_m": params.get("magnet_size_m"),
+            "remanence_t": params.get("remanence_t"),
+        }
+    )
+
+
+def build_design(session: Session, source: DesignSource) -> ElementDesign:
+    """Build and validate an :class:`ElementDesign` from a preset, overrides and a dataset."""
+    base: dict[str, Any] = get_preset(source.preset).to_dict() if source.preset else {}
+    overrides = source.design.model_dump(exclude_unset=True) if source.design else {}
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    scale = overrides.pop("force_curve_scale", None)
+    # Derived values of the preset would contradict changed radii or angles.
+    base.pop("magnet_length_m", None)
+    base.pop("beta_rad", None)
+    data = {**base, **overrides}
+    try:
+        if source.magnet_id is not None:
+            if "force_curve" in overrides:
+                msg = "Input design.force_curve must not be given together with magnet_id."
+                raise InputError(msg, field="design.force_curve")
+            data["force_curve"] = dataset_curve(session, source.magnet_id)
+        if "force_curve" in data and scale is not None:
+            curve = data["force_curve"]
+            if not isinstance(curve, ForceCurve):
+                curve = ForceCurve.from_dict(curve)
+            data["force_curve"] = curve.with_scale(scale)
+        if "force_curve" not in data:
+            msg = (
+                "Input design.force_curve must be given (or a preset or magnet_id); "
+                "instead received nothing."
+            )
+            raise InputError(msg, field="design.force_curve")
+        if isinstance(data["force_curve"], dict) and not data["force_curve"].get("source"):
+            data["force_curve"] = {**data["force_curve"], "source": "points"}
+        return ElementDesign.from_dict(data)
+    except MagseaError as exc:
+        raise _prefixed(exc, "design") from None
+
+
+def requirement_set(
+    session: Session, requirement_set_id: int | None, inline: RequirementSetIn | None
+) -> RequirementSet:
+    """The requirement set to evaluate against (stored, inline, or Table 2.2)."""
+    if requirement_set_id is not None and inline is not None:
+        msg = "Input requirements must not be given together with requirement_set_id."
+        raise InputError(msg, field="requirements")
+    if requirement_set_id is not None:
+        record = repo.get_requirement_set(session, requirement_set_id=requirement_set_id)
+        return RequirementSet.from_dict(record.requirements)
+    if inline is not None:
+        try:
+            return RequirementSet.from_dict(inline.model_dump())
+        except MagseaError as exc:
+            if exc.field:
+                exc.field = f"requirements.{exc.field}"
+            raise
+    return THESIS_TABLE_2_2
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def evaluate_design(
+    design: ElementDesign,
+    reqs: RequirementSet,
+    *,
+    points: int = 401,
+    method: str = "default",
+    fit_degree: int = 11,
+) -> dict[str, Any]:
+    """Curve, metrics, fit and verdicts of a design, as a JSON-ready dict."""
+    curve = element_curve(design, points=points, method=method)  # type: ignore[arg-type]
+    metrics = element_metrics(design, curve)
+    fit = fit_polynomial(
+        curve.deflection_rad, curve.torque_nm, curve.stiffness_nm_per_rad, degree=fit_degree
+    )
+    verdicts = evaluate(metrics, reqs)
+    return {
+        "design": design.to_dict(),
+        "method": curve.method,
+        "deflection_rad": curve.deflection_rad.tolist(),
+        "torque_nm": curve.torque_nm.tolist(),
+        "stiffness_nm_per_rad": curve.stiffness_nm_per_rad.tolist(),
+        "metrics": {k: _finite(v) for k, v in metrics.to_dict().items()},
+        "fit": {k: _finite(v) for k, v in fit.to_dict().items()},
+        "requirement_set": reqs.name,
+        "requirements": [v.to_dict() for v in verdicts],
+        "passed": all(v.passed for v in verdicts),
+    }
+
+
+def evaluate_request(session: Session, body: ElementCurveIn) -> dict[str, Any]:
+    """Evaluate the design described by a POST /api/element/curve body."""
+    design = build_design(session, body)
+    reqs = requirement_set(session, body.requirement_set_id, body.requirements)
+    return evaluate_design(
+        design, reqs, points=body.points, method=body.method, fit_degree=body.fit_degree
+    )

@@ -1,0 +1,306 @@
+"""Background jobs (sweeps, simulations): a thread pool outside the event loop.
+
+A job is a function ``work(ctx) -> store`` run in a worker thread: it computes,
+reporting ``ctx.progress(fraction)`` and honouring ``ctx.cancel``, then returns a
+``store(session)`` callback that writes its results; the runner commits them
+together with the final status. Status and progress live in the database (so a
+restart finds every job; :func:`magsea.db.repo.mark_unfinished_jobs_interrupted`
+marks the ones that were running) and are pushed to websocket watchers through
+asyncio queues, never by blocking the event loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import threading
+import time
+from collections.abc import AsyncIterator, Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+from sqlalchemy.orm import Session, sessionmaker
+from starlette.concurrency import run_in_threadpool
+
+from magsea.db import repo
+from magsea.db.models import FINAL_STATUSES
+from magsea.db.session import session_scope
+from magsea.errors import CancelledError, MagseaError
+
+log = logging.getLogger("magsea.jobs")
+
+#: Job tables: ``"sweep"`` (sweeps) and ``"simulation"`` (simulation runs, paper runs).
+JOB_KINDS = ("sweep", "simulation")
+
+Store = Callable[[Session], None]
+Work = Callable[["JobContext"], Store | None]
+
+
+def _set_status(session: Session, kind: str, job_id: int, **values: Any) -> None:
+    if kind == "sweep":
+        repo.set_sweep_status(session, sweep_id=job_id, **values)
+    else:
+        repo.set_simulation_status(session, run_id=job_id, **values)
+
+
+@dataclass
+class JobContext:
+    """Handed to a job's work function."""
+
+    kind: str
+    job_id: int
+    cancel: threading.Event
+    session_factory: sessionmaker[Session]
+    _manager: JobManager
+    shutdown: bool = False
+
+    def progress(self, fraction: float) -> None:
+        """Report progress in [0, 1]; raises CancelledError once cancelled."""
+        self._manager._progress(self, float(fraction))
+        if self.cancel.is_set():
+            raise CancelledError("The job was cancelled.")
+
+    def cancelled(self) -> bool:
+        """Whether the job was asked to stop (a callable for the core's ``cancel``)."""
+        return self.cancel.is_set()
+
+
+@dataclass
+class _Job:
+    ctx: JobContext
+    future: Future[None] | None = None
+    progress: float = 0.0
+    last_persist: float = 0.0
+    last_publish: float = 0.0
+    watchers: set[tuple[asyncio.AbstractEventLoop, asyncio.Queue[dict[str, Any]]]] = field(
+        default_factory=set
+    )
+
+
+class JobManager:
+    """Runs jobs in a thread pool and fans their progress out to watchers.
+
+    Parameters
+    ----------
+    session_factory : sessionmaker
+        Sessions for status and result writes.
+    workers : int
+        Number of worker threads.
+    persist_interval_s : float
+        Minimum time between progress writes to the database.
+    """
+
+    def __init__(
+        self,
+        session_factory: sessionmaker[Session],
+        *,
+        workers: int = 2,
+        persist_interval_s: float = 0.5,
+        publish_interval_s: float = 0.05,
+    ) -> None:
+        self._session_factory = session_factory
+        self._workers = workers
+        self._persist_interval = persist_interval_s
+        self._publish_interval = publish_interval_s
+        self._executor: ThreadPoolExecutor | None = None
+        self._jobs: dict[tuple[str, int], _Job] = {}
+        self._lock = threading.Lock()
+        self._closed = False
+
+    # -- life cycle -------------------------------------------------------------------
+    def start(self) -> None:
+        """Start the worker pool."""
+        if self._executor is None:
+            self._executor = ThreadPoolExecutor(self._workers, thread_name_prefix="magsea-job")
+            self._closed = False
+
+    def shutdown(self) -> None:
+        """Stop every job (they end as ``interrupted``) and wait for the workers."""
+        with self._lock:
+            self._closed = True
+            jobs = list(self._jobs.values())
+        for job in jobs:
+            job.ctx.shutdown = True
+            job.ctx.cancel.set()
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
+        # Jobs that never started: their futures were cancelled.
+        for job in jobs:
+            if job.future is not None and job.future.cancelled():
+                self._finish(job, "interrupted", error=_interrupted_error())
+
+    # -- submitting and cancelling -----------------------------------------------------
+    def submit(self, kind: str, job_id: int, work: Work) -> None:
+        """Queue ``work`` for the stored job ``(kind, job_id)``."""
+        if self._executor is None or self._closed:
+            raise MagseaError("The job runner is not running.")
+        ctx = JobContext(kind, job_id, threading.Event(), self._session_factory, self)
+        job = _Job(ctx)
+        with self._lock:
+            self._jobs[(kind, job_id)] = job
+        job.future = self._executor.submit(self._run, job, work)
+
+    def cancel(self, kind: str, job_id: int) -> bool:
+        """Ask a job to stop; returns False when it is not active here."""
+        with self._lock:
+            job = self._jobs.get((kind, job_id))
+        if job is None:
+            return False
+        job.ctx.cancel.set()
+        if job.future is not None and job.future.cancel():
+            self._finish(job, "cancelled")
+        return True
+
+    def is_active(self, kind: str, job_id: int) -> bool:
+        """Whether the job is queued or running in this process."""
+        with self._lock:
+            return (kind, job_id) in self._jobs
+
+    def wait(self, kind: str, job_id: int, timeout: float | None = None) -> bool:
+        """Block until the job is finished (for the command line and tests)."""
+        with self._lock:
+            job = self._jobs.get((kind, job_id))
+        if job is None or job.future is None:
+            return True
+        try:
+            job.future.result(timeout)
+        except Exception:  # the runner handles and records errors itself
+            return job.future.done()
+        return True
+
+    # -- watching ---------------------------------------------------------------------
+    async def watch(
+        self, kind: str, job_id: int, snapshot: Callable[[], dict[str, Any]]
+    ) -> AsyncIterator[dict[str, Any]]:
+        """Yield the job's state now and on every change until it is final."""
+        loop = asyncio.get_running_loop()
+        queue: asyncio.Queue[dict[str, Any]] = asyncio.Queue()
+        key = (kind, job_id)
+        with self._lock:
+            job = self._jobs.get(key)
+            if job is not None:
+                job.watchers.add((loop, queue))
+        try:
+            first = await run_in_threadpool(snapshot)
+            yield first
+            if first["status"] in FINAL_STATUSES:
+                return
+            if job is None:
+                # Finished or not managed here: the snapshot was the last word.
+                return
+            while True:
+                message = await queue.get()
+                yield message
+                if message["status"] in FINAL_STATUSES:
+                    return
+        finally:
+            if job is not None:
+                with self._lock:
+                    job.watchers.discard((loop, queue))
+
+    def _publish(self, job: _Job, message: dict[str, Any]) -> None:
+        with self._lock:
+            watchers = list(job.watchers)
+        _deliver(watchers, message)
+
+    # -- running ----------------------------------------------------------------------
+    def _progress(self, ctx: JobContext, fraction: float) -> None:
+        with self._lock:
+            job = self._jobs.get((ctx.kind, ctx.job_id))
+        if job is None:
+            return
+        fraction = min(max(fraction, 0.0), 1.0)
+        job.progress = max(job.progress, fraction)
+        now = time.monotonic()
+        if now - job.last_publish >= self._publish_interval:
+            job.last_publish = now
+            self._publish(job, self._message(ctx, "running", job.progress))
+        if now - job.last_persist >= self._persist_interval:
+            job.last_persist = now
+            with session_scope(self._session_factory) as session:
+                _set_status(session, ctx.kind, ctx.job_id, status="running", progress=job.progress)
+
+    @staticmethod
+    def _message(
+        ctx: JobContext, status: str, progress: float, error: dict[str, Any] | None = None
+    ) -> dict[str, Any]:
+        return {
+            "id": ctx.job_id,
+            "kind": ctx.kind,
+            "status": status,
+            "progress": progress,
+            "error": error,
+        }
+
+    def _run(self, job: _Job, work: Work) -> None:
+        ctx = job.ctx
+        try:
+            if ctx.cancel.is_set():
+                raise CancelledError("The job was cancelled before it started.")
+            with session_scope(self._session_factory) as session:
+                _set_status(session, ctx.kind, ctx.job_id, status="running", progress=0.0)
+            job.last_persist = time.monotonic()
+            self._publish(job, self._message(ctx, "running", 0.0))
+            store = work(ctx)
+            if ctx.cancel.is_set():
+                raise CancelledError("The job was cancelled.")
+            with session_scope(self._session_factory) as session:
+                if store is not None:
+                    store(session)
+                _set_status(session, ctx.kind, ctx.job_id, status="done", progress=1.0)
+            self._finish(job, "done", write=False)
+        except CancelledError:
+            if ctx.shutdown:
+                self._finish(job, "interrupted", error=_interrupted_error())
+            else:
+                self._finish(job, "cancelled")
+        except MagseaError as exc:
+            error = {"code": exc.__class__.__name__, "message": exc.message, "field": exc.field}
+            self._finish(job, "failed", error=error)
+        except Exception as exc:
+            log.exception("job %s %s failed", ctx.kind, ctx.job_id)
+            error = {
+                "code": "internal",
+                "message": f"Internal error ({exc.__class__.__name__}); see the server log.",
+                "field": None,
+            }
+            self._finish(job, "failed", error=error)
+
+    def _finish(
+        self, job: _Job, status: str, *, error: dict[str, Any] | None = None, write: bool = True
+    ) -> None:
+        ctx = job.ctx
+        if write:
+            try:
+                with session_scope(self._session_factory) as session:
+                    _set_status(session, ctx.kind, ctx.job_id, status=status, error=error)
+            except Exception:
+                log.exception("could not record the end of job %s %s", ctx.kind, ctx.job_id)
+        progress = 1.0 if status == "done" else job.progress
+        message = self._message(ctx, status, progress, error)
+        # Remove the job and take its watchers at once: a watcher that arrives later
+        # finds no job and reads the final state from the database instead.
+        with self._lock:
+            self._jobs.pop((ctx.kind, ctx.job_id), None)
+            watchers = list(job.watchers)
+        _deliver(watchers, message)
+
+
+def _deliver(
+    watchers: list[tuple[asyncio.AbstractEventLoop, asyncio.Queue[dict[str, Any]]]],
+    message: dict[str, Any],
+) -> None:
+    for loop, queue in watchers:
+        with contextlib.suppress(RuntimeError):  # the watcher's loop has closed
+            loop.call_soon_threadsafe(queue.put_nowait, message)
+
+
+def _interrupted_error() -> dict[str, Any]:
+    return {
+        "code": "interrupted",
+        "message": "The server stopped while this job was running; start it again.",
+        "field": None,
+    }

@@ -1,0 +1,78 @@
+"""Schemas shared by every route: the error document and job status."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class StrictModel(BaseModel):
+    """Request models: unknown fields and NaN/inf are refused."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class ErrorDetail(BaseModel):
+    """What went wrong, which field, and machine-readable details."""
+
+    code: str = Field(description="Stable error code, e.g. invalid_input, not_found, conflict.")
+    message: str = Field(description="One sentence naming the field, the value and the rule.")
+    field: str | None = Field(default=None, description="The offending input, if one.")
+    details: Any = Field(default=None, description="Extra data (value, allowed range, ...).")
+
+
+class ErrorResponse(BaseModel):
+    """The one error shape of the API."""
+
+    error: ErrorDetail
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "error": {
+                        "code": "invalid_input",
+                        "message": "Input design.outer_radius_m must be greater than 0; "
+                        "instead received -1.",
+                        "field": "design.outer_radius_m",
+                        "details": None,
+                    }
+                }
+            ]
+        }
+    )
+
+
+def errors(*codes: int) -> dict[int | str, dict[str, Any]]:
+    """The ``responses=`` entry documenting error statuses with :class:`ErrorResponse`."""
+    texts = {
+        401: "API token missing or wrong",
+        404: "Not found",
+        409: "Conflict with stored data",
+        413: "Request body too large",
+        422: "Invalid input",
+    }
+    return {
+        code: {"model": ErrorResponse, "description": texts.get(code, "Error")} for code in codes
+    }
+
+
+JobStatus = Literal["queued", "running", "done", "failed", "cancelled", "interrupted"]
+
+
+class JobError(BaseModel):
+    """Why a job failed or stopped."""
+
+    code: str
+    message: str
+    field: str | None = None
+
+
+class Accepted(BaseModel):
+    """A background job was created."""
+
+    id: int = Field(description="Job id.")
+    status: JobStatus
+    url: str = Field(description="Where to poll the job.")
+    progress_url: str | None = Field(default=None, description="Websocket with progress.")

@@ -1,0 +1,131 @@
+"""Schemas of element designs and their evaluation (/api/element, /api/designs)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from magsea.api.schemas.common import StrictModel
+from magsea.api.schemas.magnets import ForceCurveIn
+
+PRESET_EXAMPLE = {"preset": "okken2021-prototype", "design": {"outer_radius_m": 0.065}}
+
+
+class DesignIn(StrictModel):
+    """Fields of an element design; each may be left out to keep the base value.
+
+    The base is the preset when one is named, else the defaults of
+    ``ElementDesign`` (which equal the Okken (2021) prototype geometry).
+    """
+
+    magnet_type: Literal["box", "arc"] | None = None
+    n_arms: int | None = Field(default=None, ge=1, le=64, description="Arms per hub, N.")
+    free_travel_rad: float | None = Field(
+        default=None, gt=0, lt=math.pi, description="Free travel alpha, < pi/n_arms."
+    )
+    inner_radius_m: float | None = Field(default=None, gt=0, le=2, description="R1.")
+    outer_radius_m: float | None = Field(default=None, gt=0, le=2, description="R2 > R1.")
+    magnet_width_m: float | None = Field(
+        default=None, gt=0, le=1, description="Box magnet width a (magnetisation direction)."
+    )
+    magnet_height_m: float | None = Field(default=None, gt=0, le=1, description="Axial h.")
+    thickness_scale: float | None = Field(default=None, gt=0, le=100)
+    parallel_stiffness_nm_per_rad: float | None = Field(default=None, ge=0, le=1e6)
+    magnet_density_kg_per_m3: float | None = Field(default=None, gt=0, le=30000)
+    rim_width_m: float | None = Field(default=None, ge=0, le=1)
+    axial_margin_m: float | None = Field(default=None, ge=0, le=1)
+    structure_mass_kg: float | None = Field(default=None, ge=0, le=1000)
+    force_curve: ForceCurveIn | None = Field(
+        default=None, description="Inline force curve (else the preset's or magnet_id's)."
+    )
+    force_curve_scale: float | None = Field(
+        default=None, gt=0, le=100, description="Replace the force curve's scale factor."
+    )
+    # Derived values, accepted so a design's to_dict() output can be sent back.
+    magnet_length_m: float | None = Field(default=None, description="Derived: R2 - R1.")
+    beta_rad: float | None = Field(default=None, description="Derived: pi/N - alpha.")
+
+
+class DesignSource(StrictModel):
+    """Where a design comes from: a preset, inline fields, a stored force curve."""
+
+    preset: str | None = Field(
+        default=None, max_length=100, description="Built-in design, e.g. okken2021-prototype."
+    )
+    design: DesignIn | None = Field(default=None, description="Fields (overrides of the preset).")
+    magnet_id: int | None = Field(default=None, description="Stored force curve to use.")
+
+
+class RequirementIn(StrictModel):
+    """A bound on one metric."""
+
+    metric: str = Field(max_length=100, examples=["torque_range_nm"])
+    label: str = Field(default="", max_length=200)
+    minimum: float | None = None
+    maximum: float | None = None
+
+
+class RequirementSetIn(StrictModel):
+    """An inline requirement set."""
+
+    name: str = Field(default="custom", max_length=200)
+    requirements: list[RequirementIn] = Field(min_length=1, max_length=50)
+
+
+class ElementCurveIn(DesignSource):
+    """Evaluate a design: curve, metrics, polynomial fit, requirement verdicts."""
+
+    points: int = Field(default=401, ge=3, le=5001, description="Deflection points.")
+    method: Literal["default", "thesis"] = "default"
+    fit_degree: int = Field(default=11, ge=1, le=25, description="Odd polynomial degree.")
+    requirement_set_id: int | None = Field(default=None, description="Stored requirement set.")
+    requirements: RequirementSetIn | None = Field(
+        default=None, description="Inline requirement set (default Okken (2021) Table 2.2)."
+    )
+
+    model_config = ConfigDict(
+        json_schema_extra={"examples": [PRESET_EXAMPLE, {"preset": "okken2021-prototype"}]}
+    )
+
+
+class Verdict(BaseModel):
+    """Outcome of one requirement."""
+
+    metric: str
+    label: str
+    unit: str
+    value: float | None
+    minimum: float | None
+    maximum: float | None
+    passed: bool
+    margin: float | None
+    margin_relative: float | None
+
+
+class Fit(BaseModel):
+    """Odd least-squares polynomial of torque versus deflection."""
+
+    coefficients: list[float] = Field(description="Highest degree first (numpy.polyval order).")
+    degree: int
+    odd: bool
+    torque_rmse_nm: float
+    torque_max_error_nm: float
+    stiffness_rmse_nm_per_rad: float | None
+    stiffness_max_error_nm_per_rad: float | None
+
+
+class ElementCurveOut(BaseModel):
+    """A design's curve, metrics, fit and verdicts (the fields of ``magsea element --json``)."""
+
+    design: dict[str, Any] = Field(description="The evaluated design (ElementDesign.to_dict()).")
+    method: str
+    deflection_rad: list[float]
+    torque_nm: list[float]
+    stiffness_nm_per_rad: list[float]
+    metrics: dict[str, float | int | None]
+    fit: Fit
+    requirement_set: str = Field(description="Name of the requirement set used.")
+    requirements: list[Verdict]
+    passed: bool = Field(description="True when every requirement passes.")

@@ -1,0 +1,114 @@
+"""One settings object for the whole application.
+
+Every value can come from the environment with the ``MAGSEA_`` prefix
+(``MAGSEA_DATABASE_URL``, ``MAGSEA_API_TOKEN``, ``MAGSEA_CORS_ORIGINS='["http://x"]'``, ...);
+tests and the command line build a :class:`Settings` explicitly instead.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Annotated
+
+from pydantic import Field, SecretStr, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+# In a source checkout the package lives in ``<repo>/backend/magsea``.
+_REPO_DIR = _PACKAGE_DIR.parent.parent
+
+
+def default_data_dir() -> Path:
+    """Return the per-user data directory (``$XDG_DATA_HOME/magsea``)."""
+    base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(base) / "magsea"
+
+
+class Settings(BaseSettings):
+    """Settings of the magsea server, database and bench."""
+
+    model_config = SettingsConfigDict(env_prefix="MAGSEA_", extra="ignore")
+
+    # Where things live.
+    data_dir: Path = Field(default_factory=default_data_dir, description="Data directory.")
+    database_url: str | None = Field(
+        default=None,
+        description="SQLAlchemy URL; default is a SQLite file magsea.db in data_dir.",
+    )
+    migrations_dir: Path | None = Field(
+        default=None, description="Alembic script directory; default is the checkout's alembic/."
+    )
+    frontend_dir: Path | None = Field(
+        default=None, description="Static frontend directory; default is the checkout's frontend/."
+    )
+
+    # Bind address.
+    host: str = "127.0.0.1"
+    port: int = Field(default=8000, ge=0, le=65535)
+
+    # Web security.
+    cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)
+    api_token: SecretStr | None = None
+
+    # Request limits.
+    max_request_bytes: int = Field(default=2_000_000, gt=0)
+    max_upload_bytes: int = Field(default=1_000_000, gt=0)
+    max_sweep_designs: int = Field(default=20_000, gt=0)
+    job_workers: int = Field(default=2, ge=1, le=32)
+    page_size_max: int = Field(default=1000, gt=0)
+
+    # Test bench (used by magsea.bench).
+    serial_allow_list: Annotated[list[str], NoDecode] = Field(
+        default_factory=lambda: ["/dev/ttyACM*", "/dev/ttyUSB*"]
+    )
+    serial_device: str | None = None
+    serial_baud: int = Field(default=9600, gt=0)
+    emulator: bool | None = Field(
+        default=None, description="Use the built-in load-cell emulator; default: no device given."
+    )
+
+    @field_validator("cors_origins", "serial_allow_list", mode="before")
+    @classmethod
+    def _split_list(cls, value: object) -> object:
+        """Accept a JSON list or a comma-separated string from the environment."""
+        if isinstance(value, str):
+            text = value.strip()
+            if text.startswith("["):
+                import json
+
+                return json.loads(text)
+            return [part.strip() for part in text.split(",") if part.strip()]
+        return value
+
+    @property
+    def resolved_database_url(self) -> str:
+        """The database URL, defaulting to ``sqlite:///<data_dir>/magsea.db``."""
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(Path(self.data_dir) / 'magsea.db').as_posix()}"
+
+    @property
+    def use_emulator(self) -> bool:
+        """Whether the bench uses the emulator (the default when no device is given)."""
+        if self.emulator is None:
+            return self.serial_device is None
+        return self.emulator
+
+    @property
+    def resolved_migrations_dir(self) -> Path:
+        """The Alembic script directory."""
+        return Path(self.migrations_dir) if self.migrations_dir else _REPO_DIR / "alembic"
+
+    @property
+    def resolved_frontend_dir(self) -> Path:
+        """The static frontend directory."""
+        return Path(self.frontend_dir) if self.frontend_dir else _REPO_DIR / "frontend"
+
+    @property
+    def api_token_value(self) -> str | None:
+        """The API token as a plain string, or None when none is configured."""
+        if self.api_token is None:
+            return None
+        value = self.api_token.get_secret_value()
+        return value or None

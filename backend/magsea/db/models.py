@@ -1,0 +1,126 @@
+"""ORM models of the design studio: magnet datasets, designs, requirement sets,
+sweeps with their rows, and simulation runs.
+
+Numbers live in JSON columns in the same shape as the core's ``to_dict()`` output,
+so a stored object turns back into a core object with ``from_dict``.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Any
+
+from sqlalchemy import Boolean, Float, ForeignKey, Integer, String, Text, UniqueConstraint
+from sqlalchemy.orm import Mapped, mapped_column, relationship
+
+from magsea.db.base import Base, JSONType, TimestampMixin, UTCDateTime
+
+#: Status values of background jobs (sweeps, simulation runs).
+JOB_STATUSES = ("queued", "running", "done", "failed", "cancelled", "interrupted")
+#: Statuses after which a job never changes again.
+FINAL_STATUSES = ("done", "failed", "cancelled", "interrupted")
+
+
+class MagnetDataset(TimestampMixin, Base):
+    """A force curve of one pair of repelling magnets: gap [m] -> force [N]."""
+
+    __tablename__ = "magnet_datasets"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), unique=True)
+    source: Mapped[str] = mapped_column(String(20))
+    label: Mapped[str] = mapped_column(String(200), default="")
+    notes: Mapped[str] = mapped_column(Text, default="")
+    scale: Mapped[float] = mapped_column(Float, default=1.0)
+    gaps_m: Mapped[list[Any]] = mapped_column(JSONType)
+    forces_n: Mapped[list[Any]] = mapped_column(JSONType)
+    parameters: Mapped[dict[str, Any]] = mapped_column(JSONType, default=dict)
+    builtin: Mapped[bool] = mapped_column(Boolean, default=False)
+
+    designs: Mapped[list[Design]] = relationship(back_populates="magnet_dataset")
+
+
+class RequirementSetRecord(TimestampMixin, Base):
+    """A named requirement set (the thesis' Table 2.2 is built in)."""
+
+    __tablename__ = "requirement_sets"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), unique=True)
+    notes: Mapped[str] = mapped_column(Text, default="")
+    requirements: Mapped[dict[str, Any]] = mapped_column(JSONType)
+    builtin: Mapped[bool] = mapped_column(Boolean, default=False)
+
+
+class Design(TimestampMixin, Base):
+    """A saved element design with its force-curve reference and requirement set."""
+
+    __tablename__ = "designs"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), unique=True)
+    notes: Mapped[str] = mapped_column(Text, default="")
+    design: Mapped[dict[str, Any]] = mapped_column(JSONType)
+    magnet_dataset_id: Mapped[int | None] = mapped_column(
+        ForeignKey("magnet_datasets.id", ondelete="RESTRICT"), index=True, default=None
+    )
+    requirement_set_id: Mapped[int | None] = mapped_column(
+        ForeignKey("requirement_sets.id", ondelete="RESTRICT"), index=True, default=None
+    )
+
+    magnet_dataset: Mapped[MagnetDataset | None] = relationship(back_populates="designs")
+    requirement_set: Mapped[RequirementSetRecord | None] = relationship()
+
+
+class Sweep(Base):
+    """A design sweep run as a background job."""
+
+    __tablename__ = "sweeps"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), default="")
+    status: Mapped[str] = mapped_column(String(20), default="queued", index=True)
+    progress: Mapped[float] = mapped_column(Float, default=0.0)
+    spec: Mapped[dict[str, Any]] = mapped_column(JSONType)
+    n_designs: Mapped[int] = mapped_column(Integer, default=0)
+    n_rows: Mapped[int] = mapped_column(Integer, default=0)
+    n_feasible: Mapped[int] = mapped_column(Integer, default=0)
+    error: Mapped[dict[str, Any] | None] = mapped_column(JSONType, default=None)
+    created_at: Mapped[dt.datetime] = mapped_column(UTCDateTime())
+    started_at: Mapped[dt.datetime | None] = mapped_column(UTCDateTime(), default=None)
+    finished_at: Mapped[dt.datetime | None] = mapped_column(UTCDateTime(), default=None)
+
+    rows: Mapped[list[SweepRow]] = relationship(
+        back_populates="sweep", cascade="all, delete-orphan", passive_deletes=True
+    )
+
+
+class SweepRow(Base):
+    """One evaluated design of a sweep: metrics, verdicts, ``feasible`` and ``reason``."""
+
+    __tablename__ = "sweep_rows"
+    __table_args__ = (UniqueConstraint("sweep_id", "position"),)
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    sweep_id: Mapped[int] = mapped_column(ForeignKey("sweeps.id", ondelete="CASCADE"), index=True)
+    position: Mapped[int] = mapped_column(Integer)
+    data: Mapped[dict[str, Any]] = mapped_column(JSONType)
+
+    sweep: Mapped[Sweep] = relationship(back_populates="rows")
+
+
+class SimulationRun(Base):
+    """A simulation (or the thesis comparison) stored with its inputs so it can be repeated."""
+
+    __tablename__ = "simulation_runs"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    kind: Mapped[str] = mapped_column(String(20), default="simulation")
+    status: Mapped[str] = mapped_column(String(20), default="queued", index=True)
+    progress: Mapped[float] = mapped_column(Float, default=0.0)
+    inputs: Mapped[dict[str, Any]] = mapped_column(JSONType)
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSONType, default=None)
+    error: Mapped[dict[str, Any] | None] = mapped_column(JSONType, default=None)
+    created_at: Mapped[dt.datetime] = mapped_column(UTCDateTime())
+    started_at: Mapped[dt.datetime | None] = mapped_column(UTCDateTime(), default=None)
+    finished_at: Mapped[dt.datetime | None] = mapped_column(UTCDateTime(), default=None)

@@ -1,0 +1,442 @@
+"""Data functions: keyword arguments and a session in, ORM objects out.
+
+They flush but never commit; the caller (a request's session dependency, a job
+runner, the command line) owns the transaction. Missing rows raise
+:class:`~magsea.errors.NotFoundError`, rule violations :class:`~magsea.errors.ConflictError`.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from collections.abc import Iterable, Sequence
+from typing import Any, TypeVar
+
+from sqlalchemy import func, select, update
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from magsea.db.base import Base, utcnow
+from magsea.db.models import (
+    FINAL_STATUSES,
+    Design,
+    MagnetDataset,
+    RequirementSetRecord,
+    SimulationRun,
+    Sweep,
+    SweepRow,
+)
+from magsea.errors import ConflictError, NotFoundError
+
+_M = TypeVar("_M", bound=Base)
+
+
+def _get(session: Session, model: type[_M], object_id: int, what: str) -> _M:
+    obj = session.get(model, object_id)
+    if obj is None:
+        msg = f"No {what} with id {object_id}."
+        raise NotFoundError(msg, field="id", value=object_id)
+    return obj
+
+
+def _check_name_free(
+    session: Session, model: type[Any], name: str, what: str, exclude_id: int | None = None
+) -> None:
+    query = select(model.id).where(model.name == name)
+    if exclude_id is not None:
+        query = query.where(model.id != exclude_id)
+    if session.scalar(query) is not None:
+        msg = f"Input name must be unique among {what}s; instead received {name!r}, which exists."
+        raise ConflictError(msg, field="name", value=name)
+
+
+def _flush(session: Session, what: str) -> None:
+    try:
+        session.flush()
+    except IntegrityError as exc:
+        session.rollback()
+        msg = f"The {what} conflicts with stored data ({exc.orig.__class__.__name__})."
+        raise ConflictError(msg) from exc
+
+
+# --- magnet datasets -------------------------------------------------------------------
+
+
+def list_magnet_datasets(session: Session) -> Sequence[MagnetDataset]:
+    """Return every magnet dataset, oldest first."""
+    return session.scalars(select(MagnetDataset).order_by(MagnetDataset.id)).all()
+
+
+def get_magnet_dataset(session: Session, *, dataset_id: int) -> MagnetDataset:
+    """Return the magnet dataset ``dataset_id``."""
+    return _get(session, MagnetDataset, dataset_id, "magnet dataset")
+
+
+def get_magnet_dataset_by_name(session: Session, *, name: str) -> MagnetDataset | None:
+    """Return the magnet dataset called ``name``, or None."""
+    return session.scalar(select(MagnetDataset).where(MagnetDataset.name == name))
+
+
+def create_magnet_dataset(
+    session: Session,
+    *,
+    name: str,
+    source: str,
+    gaps_m: Sequence[float],
+    forces_n: Sequence[float],
+    scale: float = 1.0,
+    label: str = "",
+    notes: str = "",
+    parameters: dict[str, Any] | None = None,
+    builtin: bool = False,
+) -> MagnetDataset:
+    """Store a force curve (gap [m] -> force [N]) under a unique ``name``."""
+    _check_name_free(session, MagnetDataset, name, "magnet dataset")
+    dataset = MagnetDataset(
+        name=name,
+        source=source,
+        label=label or name,
+        notes=notes,
+        scale=float(scale),
+        gaps_m=[float(x) for x in gaps_m],
+        forces_n=[float(x) for x in forces_n],
+        parameters=dict(parameters or {}),
+        builtin=builtin,
+    )
+    session.add(dataset)
+    _flush(session, "magnet dataset")
+    return dataset
+
+
+def count_designs_using_dataset(session: Session, *, dataset_id: int) -> int:
+    """Return how many saved designs reference the dataset."""
+    query = select(func.count()).select_from(Design).where(Design.magnet_dataset_id == dataset_id)
+    return int(session.scalar(query) or 0)
+
+
+def delete_magnet_dataset(session: Session, *, dataset_id: int) -> None:
+    """Delete a dataset; refused while a design uses it or when it is built in."""
+    dataset = get_magnet_dataset(session, dataset_id=dataset_id)
+    if dataset.builtin:
+        msg = f"Magnet dataset {dataset_id} ({dataset.name!r}) is built in and cannot be deleted."
+        raise ConflictError(msg, field="id", value=dataset_id)
+    used = count_designs_using_dataset(session, dataset_id=dataset_id)
+    if used:
+        msg = (
+            f"Magnet dataset {dataset_id} ({dataset.name!r}) is used by {used} saved design(s); "
+            "delete or change those designs first."
+        )
+        raise ConflictError(msg, field="id", value=dataset_id, details={"designs": used})
+    session.delete(dataset)
+    _flush(session, "magnet dataset")
+
+
+# --- requirement sets ------------------------------------------------------------------
+
+
+def list_requirement_sets(session: Session) -> Sequence[RequirementSetRecord]:
+    """Return every requirement set, oldest first."""
+    return session.scalars(select(RequirementSetRecord).order_by(RequirementSetRecord.id)).all()
+
+
+def get_requirement_set(session: Session, *, requirement_set_id: int) -> RequirementSetRecord:
+    """Return the requirement set ``requirement_set_id``."""
+    return _get(session, RequirementSetRecord, requirement_set_id, "requirement set")
+
+
+def create_requirement_set(
+    session: Session,
+    *,
+    name: str,
+    requirements: dict[str, Any],
+    notes: str = "",
+    builtin: bool = False,
+) -> RequirementSetRecord:
+    """Store a requirement set under a unique ``name``."""
+    _check_name_free(session, RequirementSetRecord, name, "requirement set")
+    record = RequirementSetRecord(
+        name=name, requirements=dict(requirements), notes=notes, builtin=builtin
+    )
+    session.add(record)
+    _flush(session, "requirement set")
+    return record
+
+
+def update_requirement_set(
+    session: Session,
+    *,
+    requirement_set_id: int,
+    name: str | None = None,
+    requirements: dict[str, Any] | None = None,
+    notes: str | None = None,
+) -> RequirementSetRecord:
+    """Change a stored requirement set; the built-in one is read-only."""
+    record = get_requirement_set(session, requirement_set_id=requirement_set_id)
+    if record.builtin:
+        msg = f"Requirement set {requirement_set_id} ({record.name!r}) is built in; copy it first."
+        raise ConflictError(msg, field="id", value=requirement_set_id)
+    if name is not None:
+        _check_name_free(session, RequirementSetRecord, name, "requirement set", record.id)
+        record.name = name
+    if requirements is not None:
+        record.requirements = dict(requirements)
+    if notes is not None:
+        record.notes = notes
+    _flush(session, "requirement set")
+    return record
+
+
+def delete_requirement_set(session: Session, *, requirement_set_id: int) -> None:
+    """Delete a requirement set; refused while a design uses it or when it is built in."""
+    record = get_requirement_set(session, requirement_set_id=requirement_set_id)
+    if record.builtin:
+        msg = f"Requirement set {requirement_set_id} ({record.name!r}) is built in."
+        raise ConflictError(msg, field="id", value=requirement_set_id)
+    query = select(func.count()).select_from(Design)
+    used = int(session.scalar(query.where(Design.requirement_set_id == record.id)) or 0)
+    if used:
+        msg = f"Requirement set {requirement_set_id} is used by {used} saved design(s)."
+        raise ConflictError(msg, field="id", value=requirement_set_id, details={"designs": used})
+    session.delete(record)
+    _flush(session, "requirement set")
+
+
+# --- designs ---------------------------------------------------------------------------
+
+
+def list_designs(session: Session) -> Sequence[Design]:
+    """Return every saved design, oldest first."""
+    return session.scalars(select(Design).order_by(Design.id)).all()
+
+
+def get_design(session: Session, *, design_id: int) -> Design:
+    """Return the saved design ``design_id``."""
+    return _get(session, Design, design_id, "design")
+
+
+def create_design(
+    session: Session,
+    *,
+    name: str,
+    design: dict[str, Any],
+    notes: str = "",
+    magnet_dataset_id: int | None = None,
+    requirement_set_id: int | None = None,
+) -> Design:
+    """Store an element design (the core's ``ElementDesign.to_dict()``)."""
+    _check_name_free(session, Design, name, "design")
+    if magnet_dataset_id is not None:
+        get_magnet_dataset(session, dataset_id=magnet_dataset_id)
+    if requirement_set_id is not None:
+        get_requirement_set(session, requirement_set_id=requirement_set_id)
+    record = Design(
+        name=name,
+        notes=notes,
+        design=dict(design),
+        magnet_dataset_id=magnet_dataset_id,
+        requirement_set_id=requirement_set_id,
+    )
+    session.add(record)
+    _flush(session, "design")
+    return record
+
+
+_UNSET: Any = object()
+
+
+def update_design(
+    session: Session,
+    *,
+    design_id: int,
+    name: str | None = None,
+    notes: str | None = None,
+    design: dict[str, Any] | None = None,
+    magnet_dataset_id: int | None = _UNSET,
+    requirement_set_id: int | None = _UNSET,
+) -> Design:
+    """Change fields of a saved design; pass None to clear a reference."""
+    record = get_design(session, design_id=design_id)
+    if name is not None:
+        _check_name_free(session, Design, name, "design", record.id)
+        record.name = name
+    if notes is not None:
+        record.notes = notes
+    if design is not None:
+        record.design = dict(design)
+    if magnet_dataset_id is not _UNSET:
+        if magnet_dataset_id is not None:
+            get_magnet_dataset(session, dataset_id=magnet_dataset_id)
+        record.magnet_dataset_id = magnet_dataset_id
+    if requirement_set_id is not _UNSET:
+        if requirement_set_id is not None:
+            get_requirement_set(session, requirement_set_id=requirement_set_id)
+        record.requirement_set_id = requirement_set_id
+    record.updated_at = utcnow()
+    _flush(session, "design")
+    return record
+
+
+def delete_design(session: Session, *, design_id: int) -> None:
+    """Delete a saved design."""
+    session.delete(get_design(session, design_id=design_id))
+    _flush(session, "design")
+
+
+# --- sweeps ----------------------------------------------------------------------------
+
+
+def create_sweep(
+    session: Session, *, spec: dict[str, Any], n_designs: int, name: str = ""
+) -> Sweep:
+    """Store a queued sweep."""
+    sweep = Sweep(spec=dict(spec), n_designs=n_designs, name=name, created_at=utcnow())
+    session.add(sweep)
+    _flush(session, "sweep")
+    return sweep
+
+
+def get_sweep(session: Session, *, sweep_id: int) -> Sweep:
+    """Return the sweep ``sweep_id``."""
+    return _get(session, Sweep, sweep_id, "sweep")
+
+
+def list_sweeps(session: Session) -> Sequence[Sweep]:
+    """Return every sweep, newest first."""
+    return session.scalars(select(Sweep).order_by(Sweep.id.desc())).all()
+
+
+def set_sweep_status(
+    session: Session,
+    *,
+    sweep_id: int,
+    status: str,
+    progress: float | None = None,
+    error: dict[str, Any] | None = None,
+) -> Sweep:
+    """Set a sweep's status (and progress/error); stamps start and finish times."""
+    sweep = get_sweep(session, sweep_id=sweep_id)
+    _set_job_status(sweep, status, progress, error)
+    _flush(session, "sweep")
+    return sweep
+
+
+def add_sweep_rows(session: Session, *, sweep_id: int, rows: Iterable[dict[str, Any]]) -> int:
+    """Append result rows to a sweep; return the number of rows it has now."""
+    sweep = get_sweep(session, sweep_id=sweep_id)
+    start = sweep.n_rows
+    count = 0
+    feasible = 0
+    for offset, row in enumerate(rows):
+        session.add(SweepRow(sweep_id=sweep_id, position=start + offset, data=dict(row)))
+        count += 1
+        feasible += bool(row.get("feasible"))
+    sweep.n_rows = start + count
+    sweep.n_feasible += feasible
+    _flush(session, "sweep rows")
+    return sweep.n_rows
+
+
+def list_sweep_rows(
+    session: Session, *, sweep_id: int, offset: int = 0, limit: int = 100
+) -> Sequence[SweepRow]:
+    """Return a page of a sweep's rows in evaluation order."""
+    query = (
+        select(SweepRow)
+        .where(SweepRow.sweep_id == sweep_id)
+        .order_by(SweepRow.position)
+        .offset(offset)
+        .limit(limit)
+    )
+    return session.scalars(query).all()
+
+
+def delete_sweep(session: Session, *, sweep_id: int) -> None:
+    """Delete a finished sweep with its rows."""
+    session.delete(get_sweep(session, sweep_id=sweep_id))
+    _flush(session, "sweep")
+
+
+# --- simulation runs -------------------------------------------------------------------
+
+
+def create_simulation_run(
+    session: Session, *, inputs: dict[str, Any], kind: str = "simulation"
+) -> SimulationRun:
+    """Store a queued simulation run with its inputs."""
+    run = SimulationRun(inputs=dict(inputs), kind=kind, created_at=utcnow())
+    session.add(run)
+    _flush(session, "simulation run")
+    return run
+
+
+def get_simulation_run(session: Session, *, run_id: int) -> SimulationRun:
+    """Return the simulation run ``run_id``."""
+    return _get(session, SimulationRun, run_id, "simulation run")
+
+
+def list_simulation_runs(session: Session, *, kind: str | None = None) -> Sequence[SimulationRun]:
+    """Return simulation runs, newest first, optionally of one kind."""
+    query = select(SimulationRun).order_by(SimulationRun.id.desc())
+    if kind is not None:
+        query = query.where(SimulationRun.kind == kind)
+    return session.scalars(query).all()
+
+
+def set_simulation_status(
+    session: Session,
+    *,
+    run_id: int,
+    status: str,
+    progress: float | None = None,
+    result: dict[str, Any] | None = None,
+    error: dict[str, Any] | None = None,
+) -> SimulationRun:
+    """Set a run's status (and progress, result or error)."""
+    run = get_simulation_run(session, run_id=run_id)
+    _set_job_status(run, status, progress, error)
+    if result is not None:
+        run.result = result
+    _flush(session, "simulation run")
+    return run
+
+
+# --- jobs ------------------------------------------------------------------------------
+
+
+def _set_job_status(
+    job: Sweep | SimulationRun,
+    status: str,
+    progress: float | None,
+    error: dict[str, Any] | None,
+) -> None:
+    now = utcnow()
+    if status == "running" and job.started_at is None:
+        job.started_at = now
+    if status in FINAL_STATUSES:
+        job.finished_at = now
+    job.status = status
+    if progress is not None:
+        job.progress = min(max(float(progress), 0.0), 1.0)
+    if error is not None:
+        job.error = error
+
+
+def mark_unfinished_jobs_interrupted(session: Session) -> int:
+    """Mark queued or running sweeps and simulations as interrupted (after a restart).
+
+    Returns the number of jobs marked.
+    """
+    now: dt.datetime = utcnow()
+    error = {
+        "code": "interrupted",
+        "message": "The server stopped while this job was running; start it again.",
+    }
+    marked = 0
+    for model in (Sweep, SimulationRun):
+        result = session.execute(
+            update(model)
+            .where(model.status.in_(("queued", "running")))
+            .values(status="interrupted", finished_at=now, error=error)
+        )
+        marked += int(getattr(result, "rowcount", 0) or 0)
+    session.flush()
+    return marked
