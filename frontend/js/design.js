@@ -3,7 +3,7 @@
 
 import "./layout.js";
 import { api, clearErrors, debounce, download, showError } from "./api.js";
-import { baseLayout, COLORS, draw, line, placeholder, points, toDeg } from "./plots.js";
+import { baseLayout, COLORS, draw, line, linspace, naturalSpline, placeholder, points, toDeg } from "./plots.js";
 import { describeField, el, fmt, readFields, writeFields } from "./units.js";
 
 const PRESET = "okken2021-prototype";
@@ -12,93 +12,93 @@ const pick = document.getElementById("design-pick");
 const nameInput = document.getElementById("design-name");
 const curveSource = document.getElementById("curve-source");
 const curveScale = document.getElementById("curve-scale");
-const remanence = document.getElementById("curve-remanence");
+const gradeSelect = document.getElementById("curve-grade");
 const reqSetSelect = document.getElementById("requirement-set");
 const curveStatus = document.getElementById("curve-status");
 
 const state = {
   designId: null, // id of the saved design shown, or null for an unsaved one
-  base: null, // the last full design dict (from a preset or a saved design)
+  preset: PRESET, // the preset the design is based on, or null
+  base: null, // the full design dict shown (ElementDesign.to_dict() from the API)
   datasets: [], // force-curve datasets from /api/magnets
-  grades: {}, // grade -> remanence_t
   lastCurve: null,
-  magpylibCurve: null,
+  magpylibCurve: null, // a Magpylib curve for the current magnets, computed on request
   requestSeq: 0,
 };
 
-// ---- the force-curve reference -----------------------------------------------------
+// ---- the design source sent to the API ------------------------------------------------
 
-function forceCurveFromForm() {
-  const value = curveSource.value;
-  const scale = Number(curveScale.value || 1);
-  if (value.startsWith("dataset:")) {
-    return { dataset_id: Number(value.slice(8)), scale };
-  }
-  if (value.startsWith("grade:")) {
-    return { grade: value.slice(6), remanence_t: Number(remanence.value), scale };
-  }
-  // "current": the curve the loaded design came with, rescaled.
-  return { ...(state.base?.force_curve || {}), scale };
+const CURVE_FIELDS = ["gaps_m", "forces_n", "scale", "label", "magnet_size_m", "remanence_t"];
+
+function inlineCurve(fc) {
+  const out = {};
+  for (const k of CURVE_FIELDS) if (fc[k] !== null && fc[k] !== undefined) out[k] = fc[k];
+  return out;
 }
 
-function designFromForm() {
-  const values = readFields(form);
-  return { ...(state.base || {}), ...values, force_curve: forceCurveFromForm() };
+// {preset?, magnet_id?, design: {...}}: the DesignSource of the API.
+function designSource() {
+  const design = readFields(form);
+  const scale = Number(curveScale.value);
+  if (curveScale.value.trim() !== "") design.force_curve_scale = scale;
+  const body = { design };
+  if (state.preset) body.preset = state.preset;
+  const choice = curveSource.value;
+  if (choice.startsWith("dataset:")) body.magnet_id = Number(choice.slice(8));
+  else if (choice === "magpylib" && state.magpylibCurve) design.force_curve = inlineCurve(state.magpylibCurve);
+  else if (!state.preset && state.base) design.force_curve = inlineCurve(state.base.force_curve);
+  return body;
+}
+
+function updateDerived() {
+  const v = readFields(form);
+  writeFields(form, { magnet_length_m: v.outer_radius_m - v.inner_radius_m });
 }
 
 function fillSourceOptions(current) {
-  curveSource.replaceChildren();
-  if (current) {
-    curveSource.append(el("option", { value: "current", text: `this design: ${current.label || current.source || "force curve"}` }));
-  }
-  for (const d of state.datasets) {
-    curveSource.append(el("option", { value: `dataset:${d.id}`, text: `dataset: ${d.name || d.label}` }));
-  }
-  for (const [grade, br] of Object.entries(state.grades)) {
-    curveSource.append(el("option", { value: `grade:${grade}`, text: `Magpylib, grade ${grade} (Br ${br} T)` }));
-  }
+  const previous = curveSource.value;
+  curveSource.replaceChildren(el("option", { value: "base", text: `${state.preset ? "preset" : "this design"}: ${current.label || "force curve"}` }));
+  for (const d of state.datasets) curveSource.append(el("option", { value: `dataset:${d.id}`, text: `dataset: ${d.name}` }));
+  if (state.magpylibCurve) curveSource.append(el("option", { value: "magpylib", text: `Magpylib: ${state.magpylibCurve.label}` }));
+  if ([...curveSource.options].some((o) => o.value === previous)) curveSource.value = previous;
 }
 
 curveSource.addEventListener("change", () => {
-  const value = curveSource.value;
-  remanence.disabled = !value.startsWith("grade:");
-  if (value.startsWith("grade:")) remanence.value = state.grades[value.slice(6)];
+  const choice = curveSource.value;
+  const d = choice.startsWith("dataset:") ? state.datasets.find((x) => `dataset:${x.id}` === choice) : null;
+  const fc = d || (choice === "magpylib" ? state.magpylibCurve : state.base?.force_curve);
+  if (fc) curveScale.value = fc.scale ?? 1;
   scheduleCurve();
 });
 
 // ---- loading designs ---------------------------------------------------------------
 
-function showDesign(design, { id = null, name = null } = {}) {
+function showDesign(design, { id = null, name = null, preset = null, magnetId = null } = {}) {
   state.base = design;
   state.designId = id;
+  state.preset = preset;
   state.magpylibCurve = null;
   writeFields(form, design);
   if (name) nameInput.value = name;
   const fc = design.force_curve || {};
   fillSourceOptions(fc);
-  curveSource.value = "current";
+  curveSource.value = magnetId !== null && state.datasets.some((d) => d.id === magnetId) ? `dataset:${magnetId}` : "base";
   curveScale.value = fc.scale ?? 1;
-  remanence.disabled = true;
   updateHelpers();
   updateExportButtons();
-}
-
-async function loadPreset() {
-  const preset = await api.get(`/api/presets/${PRESET}`).catch(() => null);
-  if (preset && preset.design) return preset.design;
-  const curve = await api.post("/api/element/curve", { preset: PRESET });
-  return curve.design;
 }
 
 async function openDesign(value) {
   clearErrors(form);
   try {
     if (value === "preset") {
-      const design = await loadPreset();
-      showDesign(design, { name: "Okken (2021) prototype" });
+      const presets = await api.get("/api/element/presets");
+      const preset = presets.find((p) => p.name === PRESET) || presets[0];
+      showDesign(preset.design, { name: "Okken (2021) prototype", preset: preset.name });
     } else {
       const saved = await api.get(`/api/designs/${value}`);
-      showDesign(saved.design, { id: saved.id, name: saved.name });
+      showDesign(saved.design, { id: saved.id, name: saved.name, magnetId: saved.magnet_dataset_id });
+      if (saved.requirement_set_id !== null) reqSetSelect.value = String(saved.requirement_set_id);
     }
     await refreshCurve();
   } catch (err) {
@@ -133,6 +133,7 @@ function helperValues() {
 }
 
 function updateHelpers() {
+  updateDerived();
   const { beta, r1, b, a } = helperValues();
   const ok = Number.isFinite(beta) && beta > 0;
   document.getElementById("eq-beta").textContent = Number.isFinite(beta) ? fmt((beta * 180) / Math.PI) : "–";
@@ -146,7 +147,7 @@ document.getElementById("apply-eq").addEventListener("click", () => {
   const { beta, b, a } = helperValues();
   if (!(beta > 0)) return;
   const r2 = readFields(form).outer_radius_m;
-  writeFields(form, { magnet_length_m: b, magnet_width_m: a, inner_radius_m: r2 - b });
+  writeFields(form, { magnet_width_m: a, inner_radius_m: r2 - b });
   onEdit();
 });
 
@@ -163,7 +164,7 @@ async function refreshCurve() {
   const seq = ++state.requestSeq;
   clearErrors(form);
   curveStatus.textContent = "computing…";
-  const body = { design: designFromForm() };
+  const body = designSource();
   if (reqSetSelect.value) body.requirement_set_id = Number(reqSetSelect.value);
   try {
     const curve = await api.post("/api/element/curve", body);
@@ -194,15 +195,23 @@ form.addEventListener("input", (event) => {
   onEdit();
 });
 
+function polyval(coefficients, x) {
+  let y = 0;
+  for (const c of coefficients) y = y * x + c;
+  return y;
+}
+
 function renderCurve(curve) {
   const x = toDeg(curve.deflection_rad);
   const traces = [line(x, curve.torque_nm, "model", { color: COLORS[0] })];
   const stiff = [line(x, curve.stiffness_nm_per_rad, "model", { color: COLORS[0] })];
-  if (curve.fit && curve.fit.torque_nm) {
-    traces.push(line(x, curve.fit.torque_nm, "polynomial fit", { color: COLORS[1], dash: "dash" }));
-  }
-  if (curve.fit && curve.fit.stiffness_nm_per_rad) {
-    stiff.push(line(x, curve.fit.stiffness_nm_per_rad, "polynomial fit", { color: COLORS[1], dash: "dash" }));
+  const c = curve.fit && curve.fit.coefficients;
+  if (c && c.length) {
+    // The fit's polynomial (highest degree first) and its derivative, for comparison.
+    const dc = c.slice(0, -1).map((v, i) => v * (c.length - 1 - i));
+    const name = `degree-${c.length - 1} polynomial fit`;
+    traces.push(line(x, curve.deflection_rad.map((d) => polyval(c, d)), name, { color: COLORS[1], dash: "dash" }));
+    stiff.push(line(x, curve.deflection_rad.map((d) => polyval(dc, d)), `derivative of the ${name}`, { color: COLORS[1], dash: "dash" }));
   }
   draw("torque-plot", traces, baseLayout({ x: "deflection δ [deg]", y: "torque τ [Nm]" }));
   draw("stiffness-plot", stiff, baseLayout({ x: "deflection δ [deg]", y: "stiffness k [Nm/rad]" }));
@@ -218,7 +227,7 @@ function requirementRows(requirements) {
 
 function limitText(r) {
   const parts = [];
-  const f = describeField(r.name || r.field || "");
+  const f = describeField(r.metric || r.name || r.field || "");
   const conv = (v) => fmt(v * f.factor);
   if (r.minimum !== undefined && r.minimum !== null) parts.push(`≥ ${conv(r.minimum)}`);
   if (r.maximum !== undefined && r.maximum !== null) parts.push(`≤ ${conv(r.maximum)}`);
@@ -226,19 +235,26 @@ function limitText(r) {
   return parts.join(", ");
 }
 
+function marginText(r, f) {
+  const abs = fmt((r.margin ?? NaN) * f.factor);
+  if (r.margin_relative === null || r.margin_relative === undefined) return abs;
+  const pct = r.margin_relative * 100;
+  return `${abs} (${pct >= 0 ? "+" : ""}${pct.toFixed(0)} %)`;
+}
+
 function renderRequirements(requirements) {
   const tbody = document.querySelector("#requirements-table tbody");
   tbody.replaceChildren();
   for (const r of requirementRows(requirements)) {
-    const name = r.name || r.field || r.metric;
+    const name = r.metric || r.name || r.field;
     const f = describeField(name);
     const passed = Boolean(r.passed ?? r.pass ?? r.ok);
     tbody.append(
       el("tr", { class: passed ? "pass" : "fail", dataset: { requirement: name } },
-        el("td", { text: r.label || f.label }),
+        el("td", { text: r.label ? `${r.label} [${f.unit || "-"}]` : f.label }),
         el("td", { class: "num", text: fmt((r.value ?? NaN) * f.factor) }),
         el("td", { class: "num", text: limitText(r) }),
-        el("td", { class: "num", text: fmt((r.margin ?? NaN) * f.factor) }),
+        el("td", { class: "num", text: marginText(r, f) }),
         el("td", {}, el("span", { class: `badge ${passed ? "pass" : "fail"}`, text: passed ? "pass" : "fail" })),
       ),
     );
@@ -277,7 +293,7 @@ function renderFit(fit) {
 // ---- the force curve: data points, spline, and on request Magpylib ------------------
 
 function renderForceCurve(curve) {
-  const fc = curve.force_curve || curve.design?.force_curve || state.base?.force_curve;
+  const fc = curve.design?.force_curve || state.base?.force_curve;
   if (!fc) {
     placeholder("force-plot", "The API returned no force curve for this design.");
     return;
@@ -287,32 +303,43 @@ function renderForceCurve(curve) {
   if (fc.gaps_m && fc.forces_n) {
     traces.push(points(fc.gaps_m.map((g) => g * 1e3), fc.forces_n.map((f) => f * scale), `data × ${fmt(scale)} (${fc.label || fc.source})`, { color: COLORS[0] }));
   }
-  const spline = curve.force_spline || fc.spline;
-  if (spline && spline.gap_m) {
-    traces.push(line(spline.gap_m.map((g) => g * 1e3), spline.force_n, "spline (used by the model)", { color: COLORS[0] }));
+  const design = curve.design || {};
+  // The largest gap the model needs: the far side at full deflection, 2 R2 sin(alpha).
+  const needed = 2 * design.outer_radius_m * Math.sin(design.free_travel_rad);
+  if (fc.gaps_m && fc.gaps_m.length >= 2) {
+    const f = naturalSpline(fc.gaps_m, fc.forces_n);
+    const gaps = linspace(0, Math.max(fc.gaps_m[fc.gaps_m.length - 1], needed || 0), 300);
+    traces.push(line(gaps.map((g) => g * 1e3), gaps.map((g) => f(g) * scale), "spline, linear beyond the data", { color: COLORS[0] }));
   }
+  const shapes = Number.isFinite(needed)
+    ? [{ type: "line", xref: "x", yref: "paper", x0: needed * 1e3, x1: needed * 1e3, y0: 0, y1: 1, line: { color: "#8c959f", dash: "dot", width: 1 } }]
+    : [];
+  const annotations = Number.isFinite(needed)
+    ? [{ x: needed * 1e3, y: 1, xref: "x", yref: "paper", text: "largest gap used", showarrow: false, xanchor: "right", font: { size: 11, color: "#5b6877" } }]
+    : [];
   if (state.magpylibCurve) {
     const m = state.magpylibCurve;
     traces.push(line(m.gaps_m.map((g) => g * 1e3), m.forces_n.map((f) => f * (m.scale ?? 1)), `Magpylib (${m.label || "box pair"})`, { color: COLORS[2], dash: "dot" }));
   }
-  draw("force-plot", traces, baseLayout({ x: "gap between magnet faces [mm]", y: "repelling force F [N]" }));
+  draw("force-plot", traces, baseLayout({ x: "gap between magnet faces [mm]", y: "repelling force F [N]", extra: { shapes, annotations } }));
 }
 
 document.getElementById("magpylib").addEventListener("click", async () => {
   clearErrors(form);
   const v = readFields(form);
-  const grade = curveSource.value.startsWith("grade:") ? curveSource.value.slice(6) : "N52";
+  // The facing surface of a box magnet is its radial length times its axial height.
   const body = {
     width_m: v.magnet_width_m,
-    length_m: v.magnet_length_m,
+    length_m: v.outer_radius_m - v.inner_radius_m,
     height_m: v.magnet_height_m,
-    grade,
+    grade: gradeSelect.value,
   };
   const button = document.getElementById("magpylib");
   button.disabled = true;
   button.textContent = "computing Magpylib curve…";
   try {
     state.magpylibCurve = await api.post("/api/magnets/physics", body);
+    fillSourceOptions(state.base?.force_curve || {});
     if (state.lastCurve) renderForceCurve(state.lastCurve);
   } catch (err) {
     showError(err, form);
@@ -334,13 +361,14 @@ async function save({ copy = false } = {}) {
   const status = document.getElementById("save-status");
   let name = nameInput.value.trim();
   if (copy) name = `${name} (copy)`;
-  const body = { name, design: designFromForm() };
+  const body = { name, ...designSource() };
+  if (reqSetSelect.value) body.requirement_set_id = Number(reqSetSelect.value);
   try {
     const saved = state.designId !== null && !copy
       ? await api.put(`/api/designs/${state.designId}`, body)
       : await api.post("/api/designs", body);
-    state.designId = saved.id;
-    nameInput.value = saved.name;
+    // From now on the stored design (with its inline curve) is the base.
+    showDesign(saved.design, { id: saved.id, name: saved.name, magnetId: saved.magnet_dataset_id });
     status.textContent = `${copy ? "Duplicated" : "Saved"} as design #${saved.id} “${saved.name}”.`;
     await loadDesignList(saved.id);
     updateExportButtons();
@@ -359,11 +387,12 @@ document.getElementById("export-json").addEventListener("click", () =>
 // ---- requirement sets --------------------------------------------------------------------
 
 async function loadRequirementSets() {
-  reqSetSelect.replaceChildren(el("option", { value: "", text: "default (Okken 2021, Table 2.2)" }));
+  // The empty value is the API's default set (Okken (2021), Table 2.2), stored built in too.
+  reqSetSelect.replaceChildren();
   try {
     const sets = await api.get("/api/requirement-sets");
-    const items = Array.isArray(sets) ? sets : sets.items || [];
-    for (const s of items) if (s.id !== undefined) reqSetSelect.append(el("option", { value: String(s.id), text: s.name }));
+    if (!sets.some((x) => x.builtin)) reqSetSelect.append(el("option", { value: "", text: "Okken (2021) Table 2.2" }));
+    for (const x of sets) reqSetSelect.append(el("option", { value: String(x.id), text: x.builtin ? `${x.name} (built in)` : x.name }));
   } catch (err) {
     showError(err);
   }

@@ -82,3 +82,52 @@ export function placeholder(el, text) {
 
 export const RAD2DEG = 180 / Math.PI;
 export const toDeg = (arr) => Array.from(arr, (v) => v * RAD2DEG);
+
+// The force-curve interpolation the model uses, for display: a natural cubic spline
+// through the points, extended linearly beyond the last point and clamped at 0 N
+// (Okken (2021): csaps(x, y, 1) with fnxtr(s, 2)). Returns f(x) for x >= x[0].
+export function naturalSpline(xs, ys) {
+  const n = xs.length;
+  const h = Array.from({ length: n - 1 }, (_, i) => xs[i + 1] - xs[i]);
+  // Second derivatives m[0..n-1] with m[0] = m[n-1] = 0 (Thomas algorithm).
+  const m = new Array(n).fill(0);
+  const a = new Array(n).fill(0);
+  const b = new Array(n).fill(1);
+  const c = new Array(n).fill(0);
+  const d = new Array(n).fill(0);
+  for (let i = 1; i < n - 1; i += 1) {
+    a[i] = h[i - 1];
+    b[i] = 2 * (h[i - 1] + h[i]);
+    c[i] = h[i];
+    d[i] = 6 * ((ys[i + 1] - ys[i]) / h[i] - (ys[i] - ys[i - 1]) / h[i - 1]);
+  }
+  for (let i = 1; i < n; i += 1) {
+    const w = a[i] / b[i - 1];
+    b[i] -= w * c[i - 1];
+    d[i] -= w * d[i - 1];
+  }
+  m[n - 1] = d[n - 1] / b[n - 1];
+  for (let i = n - 2; i >= 0; i -= 1) m[i] = (d[i] - c[i] * m[i + 1]) / b[i];
+  const last = n - 2;
+  const endSlope = (ys[n - 1] - ys[last]) / h[last] + (h[last] * (2 * m[n - 1] + m[last])) / 6;
+  return (x) => {
+    let y;
+    if (x >= xs[n - 1]) {
+      y = ys[n - 1] + endSlope * (x - xs[n - 1]);
+    } else {
+      let i = 0;
+      while (i < n - 2 && x > xs[i + 1]) i += 1;
+      const t1 = xs[i + 1] - x;
+      const t0 = x - xs[i];
+      y = (m[i] * t1 ** 3 + m[i + 1] * t0 ** 3) / (6 * h[i])
+        + (ys[i] / h[i] - (m[i] * h[i]) / 6) * t1
+        + (ys[i + 1] / h[i] - (m[i + 1] * h[i]) / 6) * t0;
+    }
+    return Math.max(0, y);
+  };
+}
+
+export function linspace(start, stop, num) {
+  if (num < 2) return [start];
+  return Array.from({ length: num }, (_, i) => start + ((stop - start) * i) / (num - 1));
+}

@@ -71,7 +71,13 @@ export function fmt(v, digits = 4) {
 
 // A readable label and display conversion for an API field name with its unit suffix.
 const SUFFIXES = [
+  ["_nm_per_rad_m3", "Nm/(rad·cm³)", 1e-6],
+  ["_nm_per_m3", "Nm/cm³", 1e-6],
   ["_nm_per_rad", "Nm/rad", 1],
+  ["_nm_per_a", "Nm/A", 1],
+  ["_kg_m2", "kg·m²", 1],
+  ["_ohm", "Ω", 1],
+  ["_rad_per_s", "rad/s", 1],
   ["_nms_per_rad", "Nms/rad", 1],
   ["_nm", "Nm", 1],
   ["_rad", "deg", 180 / Math.PI],
