@@ -53,6 +53,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MagseaError as exc:
         print(f"magsea: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (e.g. `| head`)
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("magsea: interrupted", file=sys.stderr)
         return 130

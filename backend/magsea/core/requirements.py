@@ -118,6 +118,10 @@ THESIS_TABLE_2_2 = RequirementSet(
 )
 
 
+# bounds are inclusive up to rounding (2 * (0.06 + 0.006) is not exactly 0.132)
+_TOLERANCE = 1e-9
+
+
 @dataclass(frozen=True)
 class Verdict:
     """Outcome of one requirement."""
@@ -189,7 +193,7 @@ def evaluate(metrics: Any, requirements: RequirementSet = THESIS_TABLE_2_2) -> l
                 value=value,
                 minimum=req.minimum,
                 maximum=req.maximum,
-                passed=bool(margin >= 0),
+                passed=bool(margin >= -_TOLERANCE * max(abs(bound), 1.0)),
                 margin=margin,
                 margin_relative=rel,
             )

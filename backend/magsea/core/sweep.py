@@ -5,8 +5,9 @@ random sample, and returns one row per design: the design's parameters, its metr
 and its verdict per requirement. Designs that violate the geometry (Eq 1, Eq 2) are
 kept as rows with ``feasible = False`` and the reason.
 
-Axes (:data:`AXES`): ``n_arms``, ``free_travel_rad``, ``outer_radius_m``,
-``magnet_height_m``, ``remanence_t`` or ``grade``, ``magnet_type``.
+Axes (:data:`AXES`): ``n_arms``, ``free_travel_rad`` (or ``beta_rad``: the wedge held
+and the free travel following from Eq 1), ``outer_radius_m``, ``magnet_height_m``,
+``remanence_t`` or ``grade``, ``magnet_type``.
 
 Sizing (``sizing``): with ``"eq2"`` (the default when ``outer_radius_m`` is an axis)
 box magnets are sized for each design by Eq 2 at the best length ``b = R2/2``
@@ -62,6 +63,7 @@ from magsea.errors import CancelledError, DesignError, InputError, input_error
 AXES: dict[str, tuple[float, float] | tuple[str, ...]] = {
     "n_arms": (1, 64),
     "free_travel_rad": (1e-4, math.pi),
+    "beta_rad": (1e-4, math.pi),
     "outer_radius_m": (0.005, 2.0),
     "magnet_height_m": (0.0005, 0.5),
     "remanence_t": (0.1, 1.6),
@@ -80,7 +82,8 @@ _METRIC_COLUMNS = (
     "torque_range_nm", "base_stiffness_nm_per_rad", "min_stiffness_nm_per_rad",
     "max_stiffness_nm_per_rad", "dynamic_range", "magnet_count", "magnet_volume_m3",
     "magnet_mass_kg", "element_mass_kg", "torque_density_nm_per_m3",
-    "stiffness_density_nm_per_rad_m3", "outer_diameter_m", "thickness_m",
+    "stiffness_density_nm_per_rad_m3", "element_torque_density_nm_per_m3",
+    "element_stiffness_density_nm_per_rad_m3", "outer_diameter_m", "thickness_m",
 )  # fmt: skip
 
 
@@ -140,6 +143,8 @@ class SweepSpec:
             raise input_error("axes", "name at least one axis", [])
         if "grade" in axes and "remanence_t" in axes:
             raise input_error("axes", "not hold both grade and remanence_t", sorted(axes))
+        if "beta_rad" in axes and "free_travel_rad" in axes:
+            raise input_error("axes", "not hold both beta_rad and free_travel_rad", sorted(axes))
         for name, values in axes.items():
             _check_axis(name, values, random=self.ranges is not None)
         if self.ranges is not None and not 1 <= self.samples <= MAX_DESIGNS:
@@ -295,7 +300,10 @@ def _resolve_columns(spec: SweepSpec, params: Sequence[Mapping[str, Any]]) -> di
 
     mtype = column("magnet_type", base.magnet_type, dtype=object)
     n = column("n_arms", base.n_arms)
-    alpha = column("free_travel_rad", base.free_travel_rad)
+    if "beta_rad" in spec.axes:  # the wedge is held, the free travel follows (Eq 1)
+        alpha = np.pi / n - column("beta_rad", base.beta_rad)
+    else:
+        alpha = column("free_travel_rad", base.free_travel_rad)
     r2 = column("outer_radius_m", base.outer_radius_m)
     h = column("magnet_height_m", base.magnet_height_m)
     if "grade" in spec.axes:
@@ -529,6 +537,7 @@ def _group_metrics(
         one = 0.5 * cols["beta_rad"] * (r2**2 - r1**2) * h
     volume = 2.0 * n * one
     mass = volume * base.magnet_density_kg_per_m3
+    disc = np.pi * r2**2 * h
     return {
         "torque_range_nm": torque_range,
         "base_stiffness_nm_per_rad": k0,
@@ -541,6 +550,8 @@ def _group_metrics(
         "element_mass_kg": mass + base.structure_mass_kg,
         "torque_density_nm_per_m3": torque_range / volume,
         "stiffness_density_nm_per_rad_m3": k0 / volume,
+        "element_torque_density_nm_per_m3": torque_range / disc,
+        "element_stiffness_density_nm_per_rad_m3": k0 / disc,
         "outer_diameter_m": 2.0 * (r2 + base.rim_width_m),
         "thickness_m": h + base.axial_margin_m,
     }

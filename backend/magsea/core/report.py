@@ -1,0 +1,99 @@
+"""One call that evaluates a design the way the CLI, the API and the pages show it."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from magsea.core.element import (
+    ElementCurve,
+    ElementDesign,
+    ElementMetrics,
+    Method,
+    element_curve,
+    element_metrics,
+)
+from magsea.core.fitting import PolynomialFit, fit_polynomial
+from magsea.core.requirements import THESIS_TABLE_2_2, RequirementSet, Verdict, evaluate
+
+
+@dataclass(frozen=True)
+class ElementReport:
+    """Curve, metrics, fit and requirement verdicts of one design."""
+
+    design: ElementDesign
+    curve: ElementCurve
+    metrics: ElementMetrics
+    fit: PolynomialFit
+    verdicts: list[Verdict]
+    requirement_set: str
+
+    def to_dict(self, *, include_design: bool = True) -> dict[str, Any]:
+        """The JSON object of ``magsea element --json`` and ``POST /api/element/curve``.
+
+        Keys: ``deflection_rad``, ``torque_nm``, ``stiffness_nm_per_rad``, ``method``,
+        ``metrics``, ``requirements`` (list of verdicts), ``requirement_set``,
+        ``all_requirements_passed``, ``fit`` and, unless excluded, ``design``.
+        Non-finite numbers become None.
+        """
+        out: dict[str, Any] = self.curve.to_dict()
+        out["metrics"] = _finite(self.metrics.to_dict())
+        out["requirements"] = [v.to_dict() for v in self.verdicts]
+        out["requirement_set"] = self.requirement_set
+        out["all_requirements_passed"] = all(v.passed for v in self.verdicts)
+        out["fit"] = _finite(self.fit.to_dict())
+        if include_design:
+            out["design"] = self.design.to_dict()
+        return out
+
+
+def _finite(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
+def element_report(
+    design: ElementDesign,
+    *,
+    points: int = 401,
+    method: Method = "default",
+    fit_degree: int = 11,
+    fit_odd: bool = True,
+    requirements: RequirementSet = THESIS_TABLE_2_2,
+) -> ElementReport:
+    """Evaluate a design: curve, metrics, polynomial fit and requirement verdicts.
+
+    Parameters
+    ----------
+    design : ElementDesign
+    points : int, optional
+        Deflection points.
+    method : {"default", "thesis"}, optional
+    fit_degree : int, optional
+        Degree of the torque polynomial.
+    fit_odd : bool, optional
+        Odd-only polynomial (default) or full.
+    requirements : RequirementSet, optional
+
+    Returns
+    -------
+    ElementReport
+
+    Examples
+    --------
+    >>> from magsea.core.presets import get_preset
+    >>> r = element_report(get_preset("okken2021-prototype"))
+    >>> r.to_dict()["all_requirements_passed"], len(r.fit.coefficients)
+    (True, 12)
+    """
+    curve = element_curve(design, points=points, method=method)
+    metrics = element_metrics(design, curve)
+    fit = fit_polynomial(
+        curve.deflection_rad,
+        curve.torque_nm,
+        curve.stiffness_nm_per_rad,
+        degree=fit_degree,
+        odd=fit_odd,
+    )
+    verdicts = evaluate(metrics, requirements)
+    return ElementReport(design, curve, metrics, fit, verdicts, requirements.name)

@@ -1,0 +1,157 @@
+"""Force curves: spline evaluation, datasets, CSV import, Magpylib physics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy.interpolate import CubicSpline
+
+from magsea.core.magnets import (
+    GRADE_REMANENCE_T,
+    ForceCurve,
+    box_pair_force_curve,
+    force_curve_from_csv,
+    kj_30x12x12_n52,
+    okken2021_force_curve,
+)
+from magsea.errors import DataError, InputError
+
+
+def test_spline_interpolates_the_points_and_matches_a_natural_spline():
+    curve = kj_30x12x12_n52()
+    assert_allclose(curve.force_n(curve.gaps_m), curve.forces_n, rtol=1e-12)
+    ref = CubicSpline(curve.gaps_m, curve.forces_n, bc_type="natural")
+    x = np.linspace(0, curve.gaps_m[-1], 777)
+    assert_allclose(curve.force_n(x), ref(x), rtol=1e-10, atol=1e-9)
+
+
+def test_linear_extension_beyond_the_data_then_clamped_at_zero():
+    curve = kj_30x12x12_n52()
+    ref = CubicSpline(curve.gaps_m, curve.forces_n, bc_type="natural")
+    end, slope = curve.gaps_m[-1], float(ref(curve.gaps_m[-1], 1))
+    assert slope < 0
+    x = end + np.array([0.001, 0.003])
+    assert_allclose(curve.force_n(x), curve.forces_n[-1] + slope * (x - end), rtol=1e-9)
+    far = end + 2 * curve.forces_n[-1] / -slope
+    assert curve.force_n(far) == 0.0
+    assert np.all(curve.force_n(np.linspace(0, 1, 5000)) >= 0)
+
+
+def test_extension_left_of_data_that_starts_above_zero():
+    curve = ForceCurve([0.001, 0.002, 0.004, 0.008], [80.0, 60.0, 35.0, 15.0])
+    ref = CubicSpline(curve.gaps_m, curve.forces_n, bc_type="natural")
+    assert_allclose(curve.force_n(0.0), 80.0 - 0.001 * float(ref(0.001, 1)), rtol=1e-9)
+
+
+def test_negative_spline_parts_are_clamped_exactly():
+    # data whose natural spline undershoots below zero between the last points
+    curve = ForceCurve([0.0, 0.001, 0.002, 0.003, 0.02], [100.0, 10.0, 0.5, 0.0, 0.0])
+    x = np.linspace(0, 0.02, 4001)
+    assert np.all(curve.force_n(x) >= 0)
+    raw = CubicSpline(curve.gaps_m, curve.forces_n, bc_type="natural")(x)
+    assert raw.min() < 0  # the clamp is doing something
+    assert_allclose(curve.force_n(x), np.maximum(raw, 0), atol=1e-9)
+
+
+def test_scale_is_visible_and_linear():
+    raw, half = kj_30x12x12_n52(), okken2021_force_curve()
+    assert half.scale == 0.5
+    x = np.linspace(0, 0.03, 50)
+    assert_allclose(half.force_n(x), 0.5 * raw.force_n(x), rtol=1e-12)
+    assert_allclose(half.dforce_n_per_m(x), 0.5 * raw.dforce_n_per_m(x), rtol=1e-12, atol=1e-9)
+
+
+def test_roundtrip_through_dict():
+    c = okken2021_force_curve()
+    assert ForceCurve.from_dict(c.to_dict()) == c
+
+
+@pytest.mark.parametrize(
+    ("gaps", "forces", "field"),
+    [
+        ([0, 1, 1, 2], [4, 3, 2, 1], "gaps_m[2]"),
+        ([0, 2, 1, 3], [4, 3, 2, 1], "gaps_m[2]"),
+        ([0, 1, 2, 3], [4, -3, 2, 1], "forces_n[1]"),
+        ([0, 1, 2, np.nan], [4, 3, 2, 1], "gaps_m[3]"),
+        ([0, 1, 2], [3, 2, 1], "gaps_m"),
+    ],
+)
+def test_invalid_points_are_refused_naming_the_entry(gaps, forces, field):
+    with pytest.raises(DataError) as exc:
+        ForceCurve(np.asarray(gaps, float), np.asarray(forces, float))
+    assert exc.value.field == field
+    assert field.split("[")[0] in str(exc.value)
+
+
+def test_csv_import_with_units():
+    text = "gap [in],force [lbf]\n0,41.16\n0.008,36.35\n0.015,34.09\n0.023,32.04\n"
+    c = force_curve_from_csv(text)
+    assert_allclose(c.gaps_m, [0, 0.008 * 0.0254, 0.015 * 0.0254, 0.023 * 0.0254])
+    assert_allclose(c.forces_n[0], 41.16 * 4.4482216282509)
+    m = force_curve_from_csv("gap_m,force_n\n0,10\n0.001,8\n0.002,6\n0.003,5\n")
+    assert_allclose(m.gaps_m[-1], 0.003)
+
+
+@pytest.mark.parametrize(
+    ("text", "row"),
+    [
+        ("gap_mm,force_n\n0,10\n1,8\n1,6\n3,5\n", "row 3"),
+        ("gap_mm,force_n\n0,10\n2,8\n1,6\n3,5\n", "row 3"),
+        ("gap_mm,force_n\n0,10\n1,-8\n2,6\n3,5\n", "row 2"),
+        ("gap_mm,force_n\n0,10\n1,nan\n2,6\n3,5\n", "row 2"),
+        ("gap_mm,force_n\n0,10\n1,abc\n2,6\n3,5\n", "row 2"),
+        ("gap_mm,force_n\n0,10\n1\n2,6\n3,5\n", "row 2"),
+    ],
+)
+def test_csv_errors_name_the_row(text, row):
+    with pytest.raises(DataError) as exc:
+        force_curve_from_csv(text)
+    assert exc.value.field == row
+    assert str(exc.value).startswith(row.capitalize())
+
+
+def test_csv_needs_four_points_and_units():
+    with pytest.raises(DataError, match="at least 4"):
+        force_curve_from_csv("gap_mm,force_n\n0,10\n1,8\n2,6\n")
+    with pytest.raises(DataError, match="unit"):
+        force_curve_from_csv("gap,force\n0,10\n1,8\n2,6\n3,5\n")
+
+
+def test_magpylib_against_the_kj_table_within_25_percent():
+    """SPEC §3: 204 vs 183 N at contact, 43.1 vs 39.5 N at 7.6 mm, 10.0 vs 9.9 N at 19 mm."""
+    kj = kj_30x12x12_n52()
+    phys = box_pair_force_curve(
+        width_m=0.012, length_m=0.030, height_m=0.012, remanence_t=1.45, gaps_m=kj.gaps_m
+    )
+    rel = phys.forces_n / kj.forces_n - 1.0
+    assert np.all(np.abs(rel) < 0.25), rel
+    assert_allclose(phys.forces_n[0], 204.4, rtol=0.02)
+    assert_allclose(phys.force_n(0.00762), 43.2, rtol=0.02)
+    assert_allclose(phys.forces_n[-1], 10.0, rtol=0.03)
+
+
+def test_magpylib_force_scales_with_remanence_squared_and_falls_with_gap():
+    kw = dict(width_m=0.01, length_m=0.02, height_m=0.01, gaps_m=[0, 0.002, 0.005, 0.01])
+    strong = box_pair_force_curve(remanence_t=1.4, meshing=64, **kw)
+    weak = box_pair_force_curve(remanence_t=0.7, meshing=64, **kw)
+    assert_allclose(weak.forces_n, strong.forces_n / 4, rtol=1e-6)
+    assert np.all(np.diff(strong.forces_n) < 0)
+    graded = box_pair_force_curve(grade="N35", meshing=64, **kw)
+    assert graded.remanence_t == GRADE_REMANENCE_T["N35"]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"remanence_t": 3.0}, "remanence_t"),
+        ({"grade": "N99"}, "grade"),
+        ({"remanence_t": 1.2, "width_m": -0.01}, "width_m"),
+        ({"remanence_t": 1.2, "gaps_m": [0, 1, 2]}, "gaps_m"),
+    ],
+)
+def test_magpylib_inputs_are_validated(kwargs, field):
+    args = dict(width_m=0.01, length_m=0.02, height_m=0.01) | kwargs
+    with pytest.raises(InputError) as exc:
+        box_pair_force_curve(**args)
+    assert exc.value.field == field

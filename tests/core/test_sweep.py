@@ -1,0 +1,187 @@
+"""Sweeps: thesis trends (Fig. 3, 4, 5), feasibility, executors, progress and cancel."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import threading
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from magsea.core.element import element_metrics
+from magsea.core.presets import get_preset
+from magsea.core.sweep import InlineExecutor, SweepSpec, iter_values, run_sweep, sweep_from_dict
+from magsea.errors import CancelledError, InputError
+
+BETA_10 = math.radians(10)
+
+
+@pytest.fixture(scope="module")
+def proto():
+    return get_preset("okken2021-prototype")
+
+
+def test_fig3_alpha_beta_trade_off(proto):
+    """beta = pi/N - alpha: straight lines of slope -1, lower for larger N."""
+    alphas = iter_values(0.02, 0.3, 8)
+    rows = run_sweep(
+        SweepSpec(base=proto, grid={"n_arms": [2, 3, 4, 6], "free_travel_rad": alphas})
+    ).rows
+    for n in (2, 3, 4, 6):
+        mine = [r for r in rows if r["n_arms"] == n]
+        beta = np.array([r["beta_rad"] for r in mine])
+        assert_allclose(np.diff(beta) / np.diff(alphas), -1.0, rtol=1e-9)
+        assert_allclose(beta[0], math.pi / n - alphas[0])
+    at = {
+        n: next(
+            r["beta_rad"] for r in rows if r["n_arms"] == n and r["free_travel_rad"] == alphas[0]
+        )
+        for n in (2, 3, 4, 6)
+    }
+    assert at[2] > at[3] > at[4] > at[6]
+
+
+def test_fig4_more_arms_more_torque_and_stiffness_less_travel(proto):
+    """Okken (2021) Fig. 4: magnets 30x2.6x12 mm, beta = 10 deg, R2 = 60 mm."""
+    base = proto.replace(magnet_width_m=0.0026)
+    rows = run_sweep(
+        SweepSpec(base=base, grid={"n_arms": [3, 4, 5, 6, 8, 10], "beta_rad": [BETA_10]})
+    ).rows
+    assert all(r["feasible"] for r in rows)
+    for key in ("torque_range_nm", "base_stiffness_nm_per_rad", "max_stiffness_nm_per_rad"):
+        values = [r[key] for r in rows]
+        assert np.all(np.diff(values) > 0), key
+    assert np.all(np.diff([r["free_travel_rad"] for r in rows]) < 0)
+
+
+@pytest.mark.parametrize("magnet_type", ["box", "arc"])
+def test_fig5_larger_radius_more_torque_and_base_stiffness(proto, magnet_type):
+    """Okken (2021) Fig. 5: N = 10, beta = 10 deg; box sized by Eq 2, arc from R1 = 24 mm."""
+    base = proto.replace(magnet_type="arc", inner_radius_m=0.024) if magnet_type == "arc" else proto
+    radii = [0.05, 0.1, 0.15, 0.2, 0.25]
+    spec = SweepSpec(
+        base=base, force_model="physics",
+        grid={"outer_radius_m": radii, "n_arms": [10], "beta_rad": [BETA_10]},
+    )  # fmt: skip
+    rows = run_sweep(spec).rows
+    assert all(r["feasible"] for r in rows)
+    for key in ("torque_range_nm", "base_stiffness_nm_per_rad"):
+        assert np.all(np.diff([r[key] for r in rows]) > 0), key
+    if magnet_type == "box":  # Eq 2 at b = R2/2
+        assert_allclose([r["inner_radius_m"] for r in rows], np.array(radii) / 2)
+        assert_allclose(
+            [r["magnet_width_m"] for r in rows], np.array(radii) / 2 * math.tan(BETA_10 / 2)
+        )
+
+
+def test_arc_uses_the_area_better_than_box(proto):
+    grid = {"outer_radius_m": [0.1], "n_arms": [10], "beta_rad": [BETA_10]}
+    box = run_sweep(SweepSpec(base=proto, force_model="physics", grid=grid)).rows[0]
+    arc_base = proto.replace(magnet_type="arc", inner_radius_m=0.05)
+    arc = run_sweep(SweepSpec(base=arc_base, force_model="physics", grid=grid)).rows[0]
+    assert arc["magnet_volume_m3"] > box["magnet_volume_m3"]
+    assert arc["element_torque_density_nm_per_m3"] > box["element_torque_density_nm_per_m3"]
+
+
+def test_sweep_rows_match_the_single_design_model(proto):
+    rows = run_sweep(
+        SweepSpec(base=proto, grid={"n_arms": [3], "magnet_height_m": [0.012, 0.024]}, points=401)
+    ).rows
+    m = element_metrics(proto)
+    assert_allclose(rows[0]["torque_range_nm"], m.torque_range_nm, rtol=1e-12)
+    assert_allclose(rows[0]["base_stiffness_nm_per_rad"], m.base_stiffness_nm_per_rad, rtol=1e-12)
+    assert_allclose(rows[0]["max_stiffness_nm_per_rad"], m.max_stiffness_nm_per_rad, rtol=1e-12)
+    assert_allclose(rows[0]["element_mass_kg"], m.element_mass_kg)
+    assert rows[0]["all_passed"] is True
+    # twice the height: twice the facing area, so twice the torque (scaled force model)
+    assert_allclose(rows[1]["torque_range_nm"], 2 * m.torque_range_nm, rtol=1e-12)
+
+
+def test_remanence_scales_force_with_its_square(proto):
+    rows = run_sweep(SweepSpec(base=proto, grid={"remanence_t": [1.45, 1.45 / 2]})).rows
+    assert_allclose(rows[1]["torque_range_nm"], rows[0]["torque_range_nm"] / 4, rtol=1e-12)
+    graded = run_sweep(SweepSpec(base=proto, grid={"grade": ["N35", "N52"]})).rows
+    assert graded[0]["torque_range_nm"] < graded[1]["torque_range_nm"]
+
+
+def test_infeasible_designs_are_kept_with_the_reason(proto):
+    rows = run_sweep(
+        SweepSpec(base=proto, grid={"n_arms": [3, 18], "free_travel_rad": [0.1, 0.5]})
+    ).rows
+    assert len(rows) == 4
+    bad = [r for r in rows if not r["feasible"]]
+    assert {(r["n_arms"], r["free_travel_rad"]) for r in bad} == {(3, 0.5), (18, 0.1), (18, 0.5)}
+    for r in bad:
+        assert r["reason"].startswith("Input ")
+        assert r["all_passed"] is False
+        assert math.isnan(r["torque_range_nm"])
+    good = next(r for r in rows if r["feasible"])
+    assert good["reason"] == ""
+
+
+def test_random_mode_is_reproducible_and_in_range(proto):
+    spec = SweepSpec(
+        base=proto, ranges={"n_arms": [2, 6], "free_travel_rad": [0.05, 0.2]}, samples=200, seed=7
+    )
+    a, b = run_sweep(spec).rows, run_sweep(spec).rows
+    assert a == b or all(x["index"] == y["index"] for x, y in zip(a, b, strict=True))
+    ns = {r["n_arms"] for r in a}
+    assert ns <= {2, 3, 4, 5, 6} and len(ns) > 3
+    assert all(0.05 <= r["free_travel_rad"] <= 0.2 for r in a)
+
+
+def test_process_pool_gives_the_same_rows_as_inline(proto):
+    spec = SweepSpec(
+        base=proto, grid={"n_arms": [2, 3, 4], "free_travel_rad": iter_values(0.05, 0.3, 30)}
+    )
+    inline = run_sweep(spec, executor=InlineExecutor(), chunk_size=16).rows
+    with cf.ProcessPoolExecutor(max_workers=2) as pool:
+        pooled = run_sweep(spec, executor=pool, chunk_size=16).rows
+    assert [r["index"] for r in pooled] == list(range(spec.size))
+    for x, y in zip(inline, pooled, strict=True):
+        assert x["torque_range_nm"] == y["torque_range_nm"] or (
+            math.isnan(x["torque_range_nm"]) and math.isnan(y["torque_range_nm"])
+        )
+
+
+def test_progress_reaches_one_and_cancel_stops(proto):
+    spec = SweepSpec(base=proto, grid={"free_travel_rad": iter_values(0.05, 0.3, 100)})
+    seen: list[float] = []
+    run_sweep(spec, progress=seen.append, chunk_size=10, executor=InlineExecutor())
+    assert seen[-1] == 1.0 and len(seen) == 10 and seen == sorted(seen)
+    stop = threading.Event()
+
+    def progress(fraction: float) -> None:
+        if fraction >= 0.3:
+            stop.set()
+
+    with pytest.raises(CancelledError):
+        run_sweep(spec, progress=progress, cancel=stop, chunk_size=10, executor=InlineExecutor())
+
+
+@pytest.mark.parametrize(
+    ("data", "field"),
+    [
+        ({"grid": {"n_arms": [0]}}, "n_arms"),
+        ({"grid": {"colour": [1]}}, "axis"),
+        ({"grid": {"outer_radius_m": [float("nan")]}}, "outer_radius_m"),
+        ({"grid": {"magnet_type": ["disc"]}}, "magnet_type"),
+        ({"ranges": {"n_arms": [2, 5]}, "samples": 0}, "samples"),
+        ({"grid": {"n_arms": [3]}, "points": 1}, "points"),
+        ({"grid": {"n_arms": [3]}, "ranges": {"n_arms": [2, 3]}}, "grid"),
+        ({"grid": {"n_arms": [3]}, "bogus": 1}, "sweep"),
+    ],
+)
+def test_invalid_sweeps_name_the_field(proto, data, field):
+    with pytest.raises(InputError) as exc:
+        sweep_from_dict(proto, data)
+    assert exc.value.field == field
+
+
+def test_csv_has_one_row_per_design(proto):
+    result = run_sweep(SweepSpec(base=proto, grid={"n_arms": [2, 3, 4]}))
+    lines = result.to_csv().strip().splitlines()
+    assert len(lines) == 4 and lines[0].startswith("index,magnet_type,n_arms")
+    assert result.to_dict()["rows"][0]["index"] == 0
