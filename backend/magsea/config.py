@@ -55,6 +55,10 @@ class Settings(BaseSettings):
     max_request_bytes: int = Field(default=2_000_000, gt=0)
     max_upload_bytes: int = Field(default=1_000_000, gt=0)
     max_sweep_designs: int = Field(default=20_000, gt=0)
+    max_simulation_steps: int = Field(default=200_000_000, gt=0)
+    simulation_background_steps: int = Field(
+        default=500_000, ge=0, description="Simulations needing more steps run as jobs."
+    )
     job_workers: int = Field(default=2, ge=1, le=32)
     page_size_max: int = Field(default=1000, gt=0)
 

@@ -58,7 +58,7 @@ API_ROUTE_MODULES: tuple[str, ...] = (
 # that starts a service on enter (store it in ``context.services[name]``) and stops it
 # on exit. They start after the database and job runner, and stop before them. A
 # module that does not exist (yet) is skipped.
-LIFESPAN_SERVICES: tuple[str, ...] = ()  # e.g. ("magsea.bench.service:lifespan",)
+LIFESPAN_SERVICES: tuple[str, ...] = ("magsea.bench.service:lifespan",)
 
 ServiceHook = Callable[[FastAPI, AppContext], AbstractAsyncContextManager[Any]]
 

@@ -15,7 +15,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Annotated, Any
 
-from fastapi import Depends
+from fastapi import Depends, WebSocketException
 from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
 from starlette.requests import HTTPConnection
@@ -110,7 +110,10 @@ def bearer_token(conn: HTTPConnection) -> str | None:
 def authorize(conn: HTTPConnection) -> None:
     """Router-level dependency enforcing the token rule of this module."""
     if conn.scope["type"] == "websocket":
-        check_token(conn, changes_state=False, given=bearer_token(conn))
+        try:
+            check_token(conn, changes_state=False, given=bearer_token(conn))
+        except UnauthorizedError as exc:
+            raise WebSocketException(code=4401, reason=exc.message[:120]) from None
         return
     method = conn.scope.get("method", "GET")
     changes_state = method not in _SAFE_METHODS and conn.url.path not in COMPUTE_ONLY_PATHS

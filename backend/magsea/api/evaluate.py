@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from sqlalchemy.orm import Session
 
 from magsea.api.schemas.element import DesignSource, ElementCurveIn, RequirementSetIn
-from magsea.core.element import ElementDesign, element_curve, element_metrics
-from magsea.core.fitting import fit_polynomial
+from magsea.core.element import ElementDesign
 from magsea.core.magnets import ForceCurve
 from magsea.core.presets import get_preset
-from magsea.core.requirements import THESIS_TABLE_2_2, RequirementSet, evaluate
+from magsea.core.report import element_report
+from magsea.core.requirements import THESIS_TABLE_2_2, RequirementSet
 from magsea.db import repo
 from magsea.errors import InputError, MagseaError
 
@@ -116,12 +115,6 @@ def requirement_set(
     return THESIS_TABLE_2_2
 
 
-def _finite(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def evaluate_design(
     design: ElementDesign,
     reqs: RequirementSet,
@@ -130,25 +123,15 @@ def evaluate_design(
     method: str = "default",
     fit_degree: int = 11,
 ) -> dict[str, Any]:
-    """Curve, metrics, fit and verdicts of a design, as a JSON-ready dict."""
-    curve = element_curve(design, points=points, method=method)  # type: ignore[arg-type]
-    metrics = element_metrics(design, curve)
-    fit = fit_polynomial(
-        curve.deflection_rad, curve.torque_nm, curve.stiffness_nm_per_rad, degree=fit_degree
+    """Curve, metrics, fit and verdicts of a design (``magsea element --json``'s fields)."""
+    report = element_report(
+        design,
+        points=points,
+        method=method,  # type: ignore[arg-type]
+        fit_degree=fit_degree,
+        requirements=reqs,
     )
-    verdicts = evaluate(metrics, reqs)
-    return {
-        "design": design.to_dict(),
-        "method": curve.method,
-        "deflection_rad": curve.deflection_rad.tolist(),
-        "torque_nm": curve.torque_nm.tolist(),
-        "stiffness_nm_per_rad": curve.stiffness_nm_per_rad.tolist(),
-        "metrics": {k: _finite(v) for k, v in metrics.to_dict().items()},
-        "fit": {k: _finite(v) for k, v in fit.to_dict().items()},
-        "requirement_set": reqs.name,
-        "requirements": [v.to_dict() for v in verdicts],
-        "passed": all(v.passed for v in verdicts),
-    }
+    return report.to_dict()
 
 
 def evaluate_request(session: Session, body: ElementCurveIn) -> dict[str, Any]:

@@ -11,7 +11,7 @@ import datetime as dt
 from collections.abc import Iterable, Sequence
 from typing import Any, TypeVar
 
-from sqlalchemy import func, select, update
+from sqlalchemy import func, insert, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -323,14 +323,14 @@ def add_sweep_rows(session: Session, *, sweep_id: int, rows: Iterable[dict[str, 
     """Append result rows to a sweep; return the number of rows it has now."""
     sweep = get_sweep(session, sweep_id=sweep_id)
     start = sweep.n_rows
-    count = 0
-    feasible = 0
-    for offset, row in enumerate(rows):
-        session.add(SweepRow(sweep_id=sweep_id, position=start + offset, data=dict(row)))
-        count += 1
-        feasible += bool(row.get("feasible"))
-    sweep.n_rows = start + count
-    sweep.n_feasible += feasible
+    values = [
+        {"sweep_id": sweep_id, "position": start + offset, "data": dict(row)}
+        for offset, row in enumerate(rows)
+    ]
+    for first in range(0, len(values), 5000):
+        session.execute(insert(SweepRow), values[first : first + 5000])
+    sweep.n_rows = start + len(values)
+    sweep.n_feasible += sum(bool(v["data"].get("feasible")) for v in values)
     _flush(session, "sweep rows")
     return sweep.n_rows
 
@@ -397,6 +397,12 @@ def set_simulation_status(
         run.result = result
     _flush(session, "simulation run")
     return run
+
+
+def delete_simulation_run(session: Session, *, run_id: int) -> None:
+    """Delete a finished simulation run."""
+    session.delete(get_simulation_run(session, run_id=run_id))
+    _flush(session, "simulation run")
 
 
 # --- jobs ------------------------------------------------------------------------------

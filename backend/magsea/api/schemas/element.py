@@ -128,4 +128,4 @@ class ElementCurveOut(BaseModel):
     fit: Fit
     requirement_set: str = Field(description="Name of the requirement set used.")
     requirements: list[Verdict]
-    passed: bool = Field(description="True when every requirement passes.")
+    all_requirements_passed: bool = Field(description="True when every requirement passes.")

@@ -1,0 +1,144 @@
+"""Schemas of /api/simulations and /api/paper."""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from magsea.api.schemas.common import JobError, JobStatus, StrictModel
+from magsea.api.schemas.control import ActuatorParamsIn
+from magsea.api.schemas.element import DesignIn
+
+
+class PlantIn(StrictModel):
+    """Linear plant at a stiffness, or the non-linear plant with the spring."""
+
+    kind: Literal["linear", "nonlinear"] = "nonlinear"
+    stiffness_nm_per_rad: float | None = Field(
+        default=None, gt=0, le=1e6, description="For the linear plant."
+    )
+
+
+class SpringIn(StrictModel):
+    """The spring tau(delta) of the non-linear plant (and of a scheduled controller)."""
+
+    source: Literal["preset", "design", "polynomial", "points"] = "preset"
+    preset: Literal["okken2021-polynomial", "okken2021-prototype"] = Field(
+        default="okken2021-polynomial",
+        description="The thesis' degree-11 polynomial, or the element model of the prototype.",
+    )
+    design_id: int | None = Field(default=None, description="A stored design (source=design).")
+    design_preset: str | None = Field(
+        default=None, max_length=100, description="A preset design (source=design)."
+    )
+    design: DesignIn | None = Field(default=None, description="Design fields (source=design).")
+    coefficients: list[float] | None = Field(
+        default=None,
+        min_length=2,
+        max_length=40,
+        description="Polynomial, highest degree first, torque in Nm, deflection in rad.",
+    )
+    deflection_range_rad: tuple[float, float] | None = Field(
+        default=None, description="Where the polynomial holds, (lo < 0 < hi)."
+    )
+    deflection_rad: list[float] | None = Field(default=None, min_length=4, max_length=5000)
+    torque_nm: list[float] | None = Field(default=None, min_length=4, max_length=5000)
+    smooth: bool = Field(default=False, description="Smoothing spline for noisy points.")
+
+
+class ControllerIn(StrictModel):
+    """Fixed LQR at a stiffness, or gain-scheduled LQR."""
+
+    kind: Literal["lqr", "scheduled"] = "scheduled"
+    stiffness_nm_per_rad: float | None = Field(default=None, gt=0, le=1e6)
+    schedule_method: Literal["fraction", "table", "exact"] = "fraction"
+    k_min_nm_per_rad: float = Field(default=30.0, gt=0, le=1e6)
+    k_max_nm_per_rad: float = Field(default=300.0, gt=0, le=1e6)
+    schedule_points: int = Field(default=271, ge=4, le=5000)
+    q1: float = Field(default=1.0, gt=0, le=1e9)
+    q2: float = Field(default=5e-8, gt=0, le=1e9)
+    r: float = Field(default=1e-2, ge=1e-9, le=1e9)
+    sample_rate_hz: float | None = Field(default=None, ge=10, le=1e7)
+    current_limit_a: float | None = Field(default=None, gt=0, le=1e4)
+
+
+class ScenarioIn(StrictModel):
+    """Step, torque tracking (swept sine) or transparency (forced load motion)."""
+
+    kind: Literal["step", "tracking", "transparency"] = "step"
+    tau0_nm: float = Field(default=0.0, ge=-1e3, le=1e3)
+    tau1_nm: float = Field(default=1.0, ge=-1e3, le=1e3)
+    offset_nm: float = Field(default=0.0, ge=-1e3, le=1e3)
+    amplitude_nm: float = Field(default=1.0, gt=0, le=1e3)
+    f0_hz: float = Field(default=1.0, gt=0, le=20000)
+    f1_hz: float = Field(default=1000.0, gt=0, le=20000)
+    duration_s: float | None = Field(default=None, gt=0, le=10000)
+    sweep: Literal["log", "linear"] = "log"
+    load_velocity_amplitude_rad_per_s: float = Field(default=0.1, gt=0, le=1e3)
+
+
+class SimulationCreate(StrictModel):
+    """A simulation: plant, spring, controller and scenario."""
+
+    plant: PlantIn = Field(default_factory=PlantIn)
+    spring: SpringIn = Field(default_factory=SpringIn)
+    controller: ControllerIn = Field(default_factory=ControllerIn)
+    scenario: ScenarioIn = Field(default_factory=ScenarioIn)
+    params: ActuatorParamsIn = Field(default_factory=ActuatorParamsIn)
+    dt_s: float | None = Field(default=None, ge=1e-9, le=1e-3, description="Integrator step.")
+    record_rate_hz: float | None = Field(default=None, gt=0, le=1e8)
+    max_points: int = Field(default=2000, ge=10, le=20000, description="Samples per series.")
+    background: bool | None = Field(
+        default=None, description="Run as a job (default: when it needs many steps)."
+    )
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "plant": {"kind": "nonlinear"},
+                    "spring": {"source": "preset", "preset": "okken2021-polynomial"},
+                    "controller": {"kind": "scheduled", "schedule_method": "fraction"},
+                    "scenario": {"kind": "step", "tau0_nm": 4.5, "tau1_nm": 5.5},
+                }
+            ]
+        }
+    )
+
+
+class SimulationSummary(BaseModel):
+    """A stored run without its result."""
+
+    id: int
+    kind: str = Field(description="simulation or paper.")
+    status: JobStatus
+    progress: float
+    error: JobError | None
+    created_at: dt.datetime
+    started_at: dt.datetime | None
+    finished_at: dt.datetime | None
+
+
+class SimulationOut(SimulationSummary):
+    """A stored run with its inputs and (when done) its result."""
+
+    inputs: dict[str, Any] = Field(description="The request, so the run can be repeated.")
+    result: dict[str, Any] | None = Field(
+        description="Plant, controller, scenario, dt_s, steps, metrics, series, warnings."
+    )
+
+
+def run_summary(record: Any) -> dict[str, Any]:
+    """Summary fields of a stored run."""
+    return {
+        "id": record.id,
+        "kind": record.kind,
+        "status": record.status,
+        "progress": record.progress,
+        "error": record.error,
+        "created_at": record.created_at,
+        "started_at": record.started_at,
+        "finished_at": record.finished_at,
+    }

@@ -1,0 +1,117 @@
+"""Schemas of /api/sweeps."""
+
+from __future__ import annotations
+
+import datetime as dt
+import math
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from magsea.api.schemas.common import JobError, JobStatus, StrictModel
+from magsea.api.schemas.element import DesignSource, RequirementSetIn
+
+Grade = Literal["N35", "N38", "N40", "N42", "N45", "N48", "N50", "N52"]
+_MAX_VALUES = 100
+
+
+class SweepGrid(StrictModel):
+    """Grid mode: the values of each swept axis (the sweep is their product)."""
+
+    n_arms: list[int] | None = Field(default=None, min_length=1, max_length=64)
+    free_travel_rad: list[float] | None = Field(default=None, min_length=1, max_length=_MAX_VALUES)
+    outer_radius_m: list[float] | None = Field(default=None, min_length=1, max_length=_MAX_VALUES)
+    magnet_height_m: list[float] | None = Field(default=None, min_length=1, max_length=_MAX_VALUES)
+    remanence_t: list[float] | None = Field(default=None, min_length=1, max_length=_MAX_VALUES)
+    grade: list[Grade] | None = Field(default=None, min_length=1, max_length=8)
+    magnet_type: list[Literal["box", "arc"]] | None = Field(
+        default=None, min_length=1, max_length=2
+    )
+
+
+class SweepRanges(StrictModel):
+    """Random mode: ``[low, high]`` of numeric axes, choices of categorical axes."""
+
+    n_arms: list[int] | None = Field(default=None, min_length=2, max_length=2)
+    free_travel_rad: list[float] | None = Field(default=None, min_length=2, max_length=2)
+    outer_radius_m: list[float] | None = Field(default=None, min_length=2, max_length=2)
+    magnet_height_m: list[float] | None = Field(default=None, min_length=2, max_length=2)
+    remanence_t: list[float] | None = Field(default=None, min_length=2, max_length=2)
+    grade: list[Grade] | None = Field(default=None, min_length=1, max_length=8)
+    magnet_type: list[Literal["box", "arc"]] | None = Field(
+        default=None, min_length=1, max_length=2
+    )
+
+
+class SweepCreate(DesignSource):
+    """A sweep around a base design (default: the okken2021-prototype preset)."""
+
+    name: str = Field(default="", max_length=200)
+    grid: SweepGrid | None = None
+    ranges: SweepRanges | None = None
+    samples: int = Field(default=0, ge=0, le=2_000_000, description="Random designs.")
+    seed: int = Field(default=0, ge=0, le=2**32 - 1)
+    points: int = Field(default=201, ge=3, le=2001, description="Deflection points per curve.")
+    sizing: Literal["eq2", "fixed"] | None = None
+    force_model: Literal["scaled", "physics"] = "scaled"
+    requirement_set_id: int | None = None
+    requirements: RequirementSetIn | None = None
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "name": "arms and free travel",
+                    "preset": "okken2021-prototype",
+                    "grid": {
+                        "n_arms": [2, 3, 4, 5],
+                        "free_travel_rad": [round(math.radians(d), 6) for d in (5, 10, 15)],
+                    },
+                }
+            ]
+        }
+    )
+
+
+class SweepSummary(BaseModel):
+    """A sweep's status without its rows."""
+
+    id: int
+    name: str
+    status: JobStatus
+    progress: float = Field(ge=0, le=1)
+    n_designs: int
+    n_rows: int
+    n_feasible: int
+    error: JobError | None
+    created_at: dt.datetime
+    started_at: dt.datetime | None
+    finished_at: dt.datetime | None
+
+
+class SweepOut(SweepSummary):
+    """A sweep with its inputs and, once done, a page of its rows."""
+
+    spec: dict[str, Any] = Field(description="Inputs: base design and sweep definition.")
+    offset: int
+    limit: int
+    rows: list[dict[str, Any]] = Field(
+        description="Metrics, per-requirement pass_*, all_passed, feasible, reason per design."
+    )
+
+
+def sweep_summary(record: Any) -> dict[str, Any]:
+    """The summary fields of a stored sweep."""
+    return {
+        "id": record.id,
+        "name": record.name,
+        "status": record.status,
+        "progress": record.progress,
+        "n_designs": record.n_designs,
+        "n_rows": record.n_rows,
+        "n_feasible": record.n_feasible,
+        "error": record.error,
+        "created_at": record.created_at,
+        "started_at": record.started_at,
+        "finished_at": record.finished_at,
+    }
