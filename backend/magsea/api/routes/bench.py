@@ -1,0 +1,404 @@
+"""/api/bench: ports, connection, live readings (REST and websocket), tare, calibrations
+and the emulator's controls."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import time
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Depends, Query, WebSocket, WebSocketDisconnect
+from starlette.concurrency import run_in_threadpool
+from starlette.requests import HTTPConnection
+
+from magsea.api.deps import ContextDep, SessionDep, get_context
+from magsea.api.schemas.bench import (
+    ActiveCalibrationIn,
+    CalibrationIn,
+    ConnectIn,
+    DeflectionIn,
+    PlugIn,
+    ReadingsOut,
+    TareIn,
+)
+from magsea.api.schemas.common import errors
+from magsea.bench.acquisition import Acquisition, reading_to_dict
+from magsea.bench.calibration import (
+    ArmGeometry,
+    CalibrationRun,
+    calibrate,
+    mass_torque_nm,
+    tare,
+)
+from magsea.bench.service import SERVICE_NAME
+from magsea.bench.source import PortIdentity
+from magsea.db import bench_repo
+from magsea.db.bench_models import BenchCalibration, BenchReading
+from magsea.db.session import session_scope
+from magsea.errors import ConflictError, DeviceError, InputError
+
+router = APIRouter(tags=["bench"])
+
+
+def get_acquisition(conn: HTTPConnection) -> Acquisition:
+    """The running acquisition service."""
+    acq = get_context(conn).services.get(SERVICE_NAME)
+    if acq is None:
+        raise DeviceError("The bench service is not running.", field="bench")
+    return acq  # type: ignore[no-any-return]
+
+
+AcquisitionDep = Annotated[Acquisition, Depends(get_acquisition)]
+
+
+def _emulator(acq: Acquisition) -> Any:
+    if acq.emulator is None or not acq.connected_to_emulator:
+        raise ConflictError(
+            "The bench is not connected to the emulator: POST /api/bench/connect "
+            '{"port": "emulator"} first.',
+            field="port",
+        )
+    return acq.emulator
+
+
+def calibration_out(rec: BenchCalibration) -> dict[str, Any]:
+    return {
+        "id": rec.id,
+        "name": rec.name,
+        "kind": rec.kind,
+        "created_at": rec.created_at.isoformat(),
+        "slope_nm_per_count": rec.slope_nm_per_count,
+        "offset_nm": rec.offset_nm,
+        "zero_offset_counts": rec.zero_offset_counts,
+        "parent_id": rec.parent_id,
+        "notes": rec.notes,
+        "report": rec.report,
+        "runs": [
+            {
+                "run_index": r.run_index,
+                "label": r.label,
+                "counts": r.counts,
+                "reference_torque_nm": r.reference_torque_nm,
+                "geometry": {
+                    "total_length_m": r.total_length_m,
+                    "sensor_distance_m": r.sensor_distance_m,
+                },
+                "slope_nm_per_count": r.slope_nm_per_count,
+                "offset_nm": r.offset_nm,
+                "rmse_nm": r.rmse_nm,
+            }
+            for r in rec.runs
+        ],
+    }
+
+
+def _row_of(rec: BenchReading) -> dict[str, Any]:
+    return {
+        "id": rec.id,
+        "received_at_s": rec.received_at_s,
+        "kind": rec.kind,
+        "raw": rec.raw,
+        "counts": rec.counts,
+        "millivolt": rec.millivolt,
+        "torque_nm": rec.torque_nm,
+        "firmware_torque_nm": rec.firmware_torque_nm,
+        "calibration_id": rec.calibration_id,
+        "reason": rec.reason,
+        "raw_bytes": rec.raw_bytes,
+    }
+
+
+# --- ports and connection ----------------------------------------------------------------
+
+
+@router.get("/bench/ports", summary="Serial ports with USB identity, plus the emulator")
+def list_ports(acq: AcquisitionDep) -> list[dict[str, Any]]:
+    """List the serial ports; ``allowed`` tells whether the allow-list lets one be opened."""
+    return acq.ports()
+
+
+@router.post(
+    "/bench/connect",
+    summary="Open a serial port (allow-listed path, 'emulator' or USB identity)",
+    responses=errors(401, 409, 422, 503),
+)
+def connect(body: ConnectIn, acq: AcquisitionDep) -> dict[str, Any]:
+    """Connect; the source keeps reconnecting with backoff until disconnected."""
+    identity = None
+    if body.vid is not None and body.pid is not None:
+        identity = PortIdentity(body.vid, body.pid, body.serial_number)
+    acq.connect(port=body.port, identity=identity, baud=body.baud)
+    acq.wait_for_state("connected", timeout_s=1.0)
+    return acq.status()
+
+
+@router.post("/bench/disconnect", summary="Close the serial port")
+def disconnect(acq: AcquisitionDep) -> dict[str, Any]:
+    """Stop reading; everything received so far is stored."""
+    acq.disconnect()
+    return acq.status()
+
+
+@router.get("/bench/status", summary="Connection state, counters, calibration and drift")
+def status(acq: AcquisitionDep) -> dict[str, Any]:
+    """State of the port (connected, reconnecting, error text), counters and zero drift."""
+    return acq.status()
+
+
+# --- readings ------------------------------------------------------------------------
+
+
+@router.get(
+    "/bench/readings",
+    summary="Stored readings after an id (HTTP fallback of the websocket)",
+    responses=errors(422),
+)
+def readings(
+    session: SessionDep,
+    since: Annotated[int, Query(ge=0, description="Return readings with id > since.")] = 0,
+    limit: Annotated[int, Query(ge=1, le=10_000)] = 1000,
+    include_rejected: bool = True,
+) -> ReadingsOut:
+    """Readings in id order, each with counts, our torque and the firmware's torque."""
+    rows = bench_repo.list_readings(
+        session, since_id=since, limit=limit, include_rejected=include_rejected
+    )
+    out = [reading_to_dict(_row_of(r)) for r in rows]
+    return ReadingsOut.model_validate({"readings": out, "last_id": out[-1]["id"] if out else since})
+
+
+@router.websocket("/bench/stream")
+async def stream(websocket: WebSocket) -> None:
+    """Live readings: ``{"type": "readings", "readings": [...], "dropped": n, "sent_at": t}``
+    and ``{"type": "status", ...}`` messages. A slow client loses its oldest readings."""
+    acq = get_context(websocket).services.get(SERVICE_NAME)
+    await websocket.accept()
+    if acq is None:
+        await websocket.send_text(
+            json.dumps({"type": "error", "message": "The bench service is not running."})
+        )
+        await websocket.close(code=1011)
+        return
+    try:
+        maxlen = int(websocket.query_params.get("queue", "0")) or None
+    except ValueError:
+        maxlen = None
+    if maxlen is not None:
+        maxlen = max(10, min(maxlen, 100_000))
+    sub = acq.subscribe(asyncio.get_running_loop(), maxlen)
+
+    async def watch_close() -> None:
+        with contextlib.suppress(WebSocketDisconnect, RuntimeError):
+            while True:
+                msg = await websocket.receive()
+                if msg["type"] == "websocket.disconnect":
+                    break
+        sub.closed = True
+        sub.wake()
+
+    watcher = asyncio.create_task(watch_close())
+    try:
+        while not sub.closed:
+            await sub.wait()
+            items, status_json, dropped = sub.drain()
+            if status_json is not None:
+                await websocket.send_text(status_json)
+            if items:
+                sent_at = time.time()
+                await websocket.send_text(
+                    f'{{"type":"readings","dropped":{dropped},"sent_at":{sent_at!r},'
+                    f'"readings":[{",".join(items)}]}}'
+                )
+    except (WebSocketDisconnect, RuntimeError, OSError):
+        pass
+    finally:
+        acq.unsubscribe(sub)
+        watcher.cancel()
+        with contextlib.suppress(asyncio.CancelledError, Exception):
+            await watcher
+        with contextlib.suppress(Exception):
+            await websocket.close()
+
+
+# --- tare and calibrations ----------------------------------------------------------------
+
+
+@router.post(
+    "/bench/tare",
+    summary="Zero the load cell with the element at rest",
+    responses=errors(401, 409, 422, 503),
+)
+async def tare_route(body: TareIn, acq: AcquisitionDep, context: ContextDep) -> dict[str, Any]:
+    """Median of the next (or last) readings, after a steadiness check; stored as a new
+    calibration (the active one's slope, new zero) and applied from now on."""
+    if body.use_recent:
+        rows = acq.recent_counts(body.count)
+        if len(rows) < body.count:
+            raise InputError(
+                f"Input count must not exceed the readings received so far ({len(rows)}); "
+                f"instead received {body.count}.",
+                field="count",
+                value=body.count,
+            )
+    else:
+        on_open = None
+        if body.press_emulator:
+            emu = _emulator(acq)
+            if emu.config.mode != "button":
+                raise ConflictError("The emulator streams; press_emulator needs button mode.")
+
+            def on_open() -> None:
+                for _ in range(body.count):
+                    emu.press()
+
+        rows = await acq.collect(count=body.count, timeout_s=body.timeout_s, on_open=on_open)
+    result = tare([r["counts"] for r in rows], max_spread_counts=body.max_spread_counts)
+    parent_id = acq.active_calibration.calibration_id
+
+    def store() -> dict[str, Any]:
+        with session_scope(context.session_factory) as session:
+            rec = bench_repo.create_tare_calibration(
+                session, parent_id=parent_id, tare=result, reading_ids=[r["id"] for r in rows]
+            )
+            acq.set_calibration(bench_repo.calibration_of(rec), rec.id)
+            return {"tare": result.to_dict(), "calibration": calibration_out(rec)}
+
+    return await run_in_threadpool(store)
+
+
+@router.get("/bench/calibrations", summary="Stored calibrations with their runs")
+def list_calibrations(session: SessionDep) -> list[dict[str, Any]]:
+    """Every calibration, oldest first."""
+    return [calibration_out(r) for r in bench_repo.list_calibrations(session)]
+
+
+@router.get(
+    "/bench/calibrations/{calibration_id}",
+    summary="One calibration with its runs",
+    responses=errors(404),
+)
+def get_calibration(calibration_id: int, session: SessionDep) -> dict[str, Any]:
+    """A calibration, its runs and its fit report."""
+    return calibration_out(bench_repo.get_calibration(session, calibration_id=calibration_id))
+
+
+@router.post(
+    "/bench/calibrations",
+    summary="Fit and store a linear calibration from reference runs",
+    status_code=201,
+    responses=errors(401, 422),
+)
+def create_calibration(
+    body: CalibrationIn, session: SessionDep, context: ContextDep
+) -> dict[str, Any]:
+    """Each run is fitted, the lines are averaged; the report holds every run's fit, the
+    spread between runs at the range ends and the residuals."""
+    runs = []
+    for run in body.runs:
+        geometry = ArmGeometry(run.geometry.total_length_m, run.geometry.sensor_distance_m)
+        geometry.validate()
+        torques = []
+        for p in run.points:
+            if p.torque_nm is not None:
+                torques.append(p.torque_nm)
+            else:
+                assert p.mass_kg is not None and p.lever_m is not None
+                torques.append(p.sign * mass_torque_nm(p.mass_kg, p.lever_m))
+        runs.append(
+            CalibrationRun(
+                counts=tuple(p.counts for p in run.points),
+                reference_torque_nm=tuple(torques),
+                geometry=geometry,
+                label=run.label,
+            )
+        )
+    result = calibrate(runs)
+    rec = bench_repo.create_calibration(session, name=body.name, result=result, notes=body.notes)
+    if body.activate:
+        acq = context.services.get(SERVICE_NAME)
+        if acq is not None:
+            acq.set_calibration(result.calibration, rec.id)
+    return calibration_out(rec)
+
+
+@router.delete(
+    "/bench/calibrations/{calibration_id}",
+    summary="Delete a calibration no session uses",
+    status_code=204,
+    responses=errors(401, 404, 409),
+)
+def delete_calibration(calibration_id: int, session: SessionDep, acq: AcquisitionDep) -> None:
+    """Refused while a session uses it or it is the active calibration."""
+    if acq.active_calibration.calibration_id == calibration_id:
+        raise ConflictError(
+            f"Calibration {calibration_id} is the active calibration; activate another first.",
+            field="calibration_id",
+            value=calibration_id,
+        )
+    bench_repo.delete_calibration(session, calibration_id=calibration_id)
+
+
+@router.post(
+    "/bench/calibration",
+    summary="Choose the calibration applied to incoming readings",
+    responses=errors(401, 404, 422),
+)
+def activate_calibration(
+    body: ActiveCalibrationIn, session: SessionDep, acq: AcquisitionDep
+) -> dict[str, Any]:
+    """null selects the firmware's own calibration."""
+    rec = None
+    if body.calibration_id is not None:
+        rec = bench_repo.get_calibration(session, calibration_id=body.calibration_id)
+    acq.set_calibration(bench_repo.calibration_of(rec), rec.id if rec else None)
+    return acq.status()
+
+
+# --- emulator ----------------------------------------------------------------------------
+
+
+@router.post(
+    "/bench/emulator/deflection",
+    summary="Move the emulated pointer (emulator only)",
+    responses=errors(401, 409, 422),
+)
+def emulator_deflection(body: DeflectionIn, acq: AcquisitionDep) -> dict[str, Any]:
+    """Set the deflection in degrees at the edge; returns the model torque there."""
+    emu = _emulator(acq)
+    torque = emu.set_deflection(body.deflection_deg)
+    return {"deflection_deg": emu.deflection_deg, "model_torque_nm": torque}
+
+
+@router.post(
+    "/bench/emulator/press",
+    summary="Press the emulated board's button (button mode)",
+    responses=errors(401, 409, 422),
+)
+def emulator_press(acq: AcquisitionDep) -> dict[str, Any]:
+    """One reading follows after the firmware's averaging (10 x 100 ms, time-scaled)."""
+    emu = _emulator(acq)
+    if emu.config.mode != "button":
+        raise ConflictError(
+            "The emulator streams continuously; it has no button to press.", field="mode"
+        )
+    emu.press()
+    return {"pressed": True, "deflection_deg": emu.deflection_deg}
+
+
+@router.post(
+    "/bench/emulator/plug",
+    summary="Unplug or replug the emulated board (a new pty path, the same USB identity)",
+    responses=errors(401, 409),
+)
+def emulator_plug(body: PlugIn, acq: AcquisitionDep) -> dict[str, Any]:
+    """Try the reconnect: the source finds the board again by its USB identity."""
+    emu = acq.emulator
+    if emu is None:
+        raise ConflictError("The emulator is not running.", field="port")
+    if body.plugged:
+        emu.replug()
+    else:
+        emu.unplug()
+    return {"plugged": emu.plugged, "path": emu.path}

@@ -1,0 +1,99 @@
+"""The bench as an app service: started and stopped by the app's lifespan.
+
+``magsea serve`` without a device uses the built-in emulator, through the same serial
+code path as a real board. The emulator's behaviour comes from :class:`BenchOptions`
+(environment: ``MAGSEA_EMULATOR_MODE``, ``MAGSEA_EMULATOR_RATE_HZ``,
+``MAGSEA_EMULATOR_TIME_SCALE``, ``MAGSEA_EMULATOR_SEED``); a test may put its own
+``BenchOptions`` in ``context.services["bench_options"]`` before the app starts.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from dataclasses import dataclass, field
+from typing import Any
+
+from starlette.concurrency import run_in_threadpool
+
+from magsea.bench.acquisition import EMULATOR_PORT, Acquisition
+from magsea.bench.emulator import EmulatorConfig
+from magsea.bench.source import Backoff, PortLister, system_ports
+from magsea.errors import input_error
+
+SERVICE_NAME = "bench"
+
+
+@dataclass
+class BenchOptions:
+    """How the bench service runs (beyond ``Settings``)."""
+
+    emulator: EmulatorConfig = field(default_factory=EmulatorConfig)
+    lister: PortLister = system_ports
+    backoff: Backoff = field(default_factory=Backoff)
+    subscriber_queue: int = 2000
+    autoconnect: bool = True
+
+    @classmethod
+    def from_env(cls) -> BenchOptions:
+        cfg = EmulatorConfig()
+        mode = os.environ.get("MAGSEA_EMULATOR_MODE")
+        if mode:
+            if mode not in ("button", "stream"):
+                raise input_error("MAGSEA_EMULATOR_MODE", "be 'button' or 'stream'", mode)
+            cfg.mode = mode  # type: ignore[assignment]
+        for env, attr in (
+            ("MAGSEA_EMULATOR_RATE_HZ", "rate_hz"),
+            ("MAGSEA_EMULATOR_TIME_SCALE", "time_scale"),
+        ):
+            text = os.environ.get(env)
+            if text:
+                try:
+                    setattr(cfg, attr, float(text))
+                except ValueError:
+                    raise input_error(env, "be a number", text) from None
+        seed = os.environ.get("MAGSEA_EMULATOR_SEED")
+        if seed:
+            try:
+                cfg.seed = int(seed)
+            except ValueError:
+                raise input_error("MAGSEA_EMULATOR_SEED", "be an integer", seed) from None
+        cfg.validate()
+        return cls(emulator=cfg)
+
+
+def build_acquisition(context: Any, options: BenchOptions) -> Acquisition:
+    settings = context.settings
+    allow = list(settings.serial_allow_list)
+    if settings.serial_device and settings.serial_device not in allow:
+        allow.append(settings.serial_device)  # the operator named it explicitly
+    return Acquisition(
+        context.session_factory,
+        allow_list=allow,
+        baud=settings.serial_baud,
+        emulator_config=options.emulator,
+        lister=options.lister,
+        backoff=options.backoff,
+        subscriber_queue=options.subscriber_queue,
+    )
+
+
+@asynccontextmanager
+async def lifespan(app: Any, context: Any) -> AsyncIterator[Acquisition]:
+    """Start the acquisition (and connect to the emulator or the configured device)."""
+    options = context.services.get("bench_options") or BenchOptions.from_env()
+    acq = build_acquisition(context, options)
+    await run_in_threadpool(acq.start)
+    context.services[SERVICE_NAME] = acq
+    try:
+        if options.autoconnect:
+            settings = context.settings
+            if settings.use_emulator:
+                await run_in_threadpool(acq.connect, port=EMULATOR_PORT)
+            elif settings.serial_device:
+                await run_in_threadpool(acq.connect, port=settings.serial_device)
+        yield acq
+    finally:
+        await run_in_threadpool(acq.stop)
+        context.services.pop(SERVICE_NAME, None)
