@@ -417,17 +417,42 @@ async function start() {
   await Promise.all([loadDatasets(), loadRequirementSets()]);
   const params = new URLSearchParams(location.search);
   await loadDesignList(params.get("id"));
-  if (params.get("design")) {
-    // Opened from the Sweeps page with a full design in the URL.
+  if (params.get("sweep") && params.get("row")) {
     try {
-      showDesign(JSON.parse(params.get("design")), { name: params.get("name") || "design from sweep" });
-      await refreshCurve();
+      await openSweepRow(Number(params.get("sweep")), Number(params.get("row")));
       return;
     } catch (err) {
       showError(err, form);
     }
   }
   await openDesign(params.get("id") || "preset");
+}
+
+// A design of a sweep: the sweep's base design with the row's geometry. With the
+// sweep's "scaled" force model the base force curve is scaled by the facing-area
+// ratio (b h)/(b0 h0) and by (Br/Br0)^2, as the sweep evaluated it.
+async function openSweepRow(sweepId, index) {
+  const sweep = await api.get(`/api/sweeps/${sweepId}?offset=${index}&limit=1`);
+  const row = sweep.rows[0];
+  if (!row) throw new Error(`Sweep #${sweepId} has no design #${index}.`);
+  const base = sweep.spec.base;
+  const design = { ...base };
+  for (const k of ["magnet_type", "n_arms", "free_travel_rad", "inner_radius_m", "outer_radius_m", "magnet_width_m", "magnet_height_m"]) design[k] = row[k];
+  const fc = { ...base.force_curve };
+  const model = sweep.spec.sweep.force_model || "scaled";
+  if (model === "scaled") {
+    const size = fc.magnet_size_m || [base.magnet_width_m, base.magnet_length_m, base.magnet_height_m];
+    const br0 = fc.remanence_t || 1.45;
+    const area = ((row.outer_radius_m - row.inner_radius_m) * row.magnet_height_m) / (size[1] * size[2]);
+    fc.scale = fc.scale * area * (row.remanence_t / br0) ** 2;
+  }
+  design.force_curve = fc;
+  showDesign(design, { name: `sweep #${sweepId}, design #${index}` });
+  if (model !== "scaled") {
+    document.getElementById("page-info").textContent =
+      "This sweep used a Magpylib curve per magnet size; the Design page shows the base force curve. Add the Magpylib curve below and pick it as the force curve to match.";
+  }
+  await refreshCurve();
 }
 
 start();

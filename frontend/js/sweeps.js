@@ -18,7 +18,7 @@ const selects = { x: document.getElementById("metric-x"), y: document.getElement
 const viewSelect = document.getElementById("view");
 
 const GRADES = ["N35", "N42", "N45", "N48", "N52"];
-const state = { sweepId: null, socket: null, rows: [], columns: [], plotted: [] };
+const state = { sweepId: null, socket: null, rows: [], columns: [], plotted: [], baseDesign: null, spec: null };
 
 // ---- the form -----------------------------------------------------------------------
 
@@ -45,31 +45,62 @@ function checked(name) {
   return Array.from(form.querySelectorAll(`input[name="${name}"]:checked`), (i) => i.value);
 }
 
-function buildSpec() {
+const BASE_DEFAULTS = { grade: ["N52"], magnet_type: ["box"] };
+
+// Only axes with more than one value, or one value unlike the base's, are swept.
+function gridAxes() {
   const axes = {
-    n_arms: listAxis("n_arms"),
+    n_arms: listAxis("n_arms").map(Math.round),
     free_travel_rad: rangeAxis("free_travel_rad"),
     outer_radius_m: rangeAxis("outer_radius_m"),
     magnet_height_m: rangeAxis("magnet_height_m"),
     grade: checked("grade"),
     magnet_type: checked("magnet_type"),
   };
-  const spec = { axes };
-  if (baseSelect.value === "preset") spec.preset = "okken2021-prototype";
-  else spec.design_id = Number(baseSelect.value);
+  const base = state.baseDesign || {};
+  const grid = {};
+  for (const [name, values] of Object.entries(axes)) {
+    if (values.length === 0) continue;
+    const baseValue = name in BASE_DEFAULTS ? BASE_DEFAULTS[name][0] : base[name];
+    const same = values.length === 1 && (typeof baseValue === "number" ? Math.abs(values[0] - baseValue) <= 1e-12 * Math.abs(baseValue) : values[0] === baseValue);
+    if (!same) grid[name] = values;
+  }
+  return grid;
+}
+
+const CURVE_FIELDS = ["gaps_m", "forces_n", "scale", "label", "magnet_size_m", "remanence_t"];
+
+async function buildSpec() {
+  const spec = { grid: gridAxes(), sizing: form.querySelector("#sizing").value, force_model: form.querySelector("#force-model").value };
+  const name = form.querySelector("#sweep-name").value.trim();
+  if (name) spec.name = name;
+  if (baseSelect.value === "preset") {
+    spec.preset = "okken2021-prototype";
+  } else {
+    // A stored design: send its fields and its force curve inline.
+    const saved = await api.get(`/api/designs/${baseSelect.value}`);
+    const { force_curve: fc, ...fields } = saved.design;
+    const curve = {};
+    for (const k of CURVE_FIELDS) if (fc[k] !== null && fc[k] !== undefined) curve[k] = fc[k];
+    spec.design = { ...fields, force_curve: curve };
+  }
   return spec;
 }
 
 function updateCount() {
-  const axes = buildSpec().axes;
-  const n = Object.values(axes).reduce((acc, values) => acc * Math.max(values.length, 1), 1);
-  document.getElementById("design-count").textContent = `${n} designs`;
+  const grid = gridAxes();
+  const n = Object.values(grid).reduce((acc, values) => acc * Math.max(values.length, 1), 1);
+  const names = Object.keys(grid).map((k) => describeField(k).label).join(", ") || "nothing swept";
+  document.getElementById("design-count").textContent = `${n} designs (${names})`;
 }
 form.addEventListener("input", updateCount);
 
 async function loadBaseDesigns() {
   baseSelect.replaceChildren(el("option", { value: "preset", text: "preset: Okken (2021) prototype" }));
   try {
+    const presets = await api.get("/api/element/presets");
+    state.baseDesign = presets[0] ? presets[0].design : null;
+    updateCount();
     const list = await api.get("/api/designs");
     for (const d of Array.isArray(list) ? list : list.items || []) baseSelect.append(el("option", { value: String(d.id), text: `#${d.id} ${d.name}` }));
   } catch (err) {
@@ -117,7 +148,7 @@ form.addEventListener("submit", async (event) => {
   clearErrors(form);
   setProgress(0, "starting");
   try {
-    const created = await api.post("/api/sweeps", buildSpec());
+    const created = await api.post("/api/sweeps", await buildSpec());
     follow(created.id);
   } catch (err) {
     progressText.textContent = "not started";
@@ -158,7 +189,7 @@ function isNumericColumn(rows, key) {
 }
 
 function fillMetricSelects(columns) {
-  const defaults = { x: "min_stiffness_nm_per_rad", y: "torque_range_nm", c: "magnet_mass_kg" };
+  const defaults = { x: "min_stiffness_nm_per_rad", y: "torque_range_nm", c: "element_mass_kg" };
   for (const [axis, select] of Object.entries(selects)) {
     const previous = select.value;
     select.replaceChildren(...columns.map((c) => el("option", { value: c, text: describeField(c).label })));
@@ -166,26 +197,53 @@ function fillMetricSelects(columns) {
   }
 }
 
+async function fetchRows(id) {
+  const rows = [];
+  let sweep = null;
+  for (let offset = 0; ; offset += 1000) {
+    sweep = await api.get(`/api/sweeps/${id}?offset=${offset}&limit=1000`);
+    rows.push(...sweep.rows);
+    if (sweep.rows.length < 1000 || rows.length >= sweep.n_rows) break;
+  }
+  return { sweep, rows };
+}
+
 async function showResults(id) {
   try {
-    const sweep = await api.get(`/api/sweeps/${id}`);
+    const { sweep, rows } = await fetchRows(id);
     state.sweepId = id;
-    state.rows = sweep.rows || [];
+    state.rows = rows;
+    state.spec = sweep.spec;
     setProgress(sweep.progress ?? 1, sweep.status);
-    const columns = Object.keys(state.rows[0] || {}).filter((k) => isNumericColumn(state.rows, k));
+    const columns = Object.keys(rows[0] || {}).filter((k) => k !== "index" && isNumericColumn(rows, k));
     state.columns = columns;
     fillMetricSelects(columns);
-    const feasible = state.rows.filter(feasibleRow).length;
-    document.getElementById("result-summary").textContent = `sweep #${id}: ${state.rows.length} designs, ${feasible} feasible`;
+    const passed = rows.filter((r) => r.all_passed).length;
+    const infeasible = rows.filter((r) => !r.feasible);
+    document.getElementById("result-summary").textContent =
+      `sweep #${id}: ${rows.length} designs, ${passed} meet every requirement, ${infeasible.length} infeasible`;
+    renderInfeasible(infeasible);
     renderResults();
   } catch (err) {
     showError(err);
   }
 }
 
-function feasibleRow(r) {
-  return Boolean(r.feasible ?? r.passed ?? r.pass);
+function renderInfeasible(rows) {
+  const tbody = document.querySelector("#infeasible-table tbody");
+  tbody.replaceChildren();
+  for (const r of rows.slice(0, 50)) {
+    tbody.append(el("tr", {}, el("td", { text: `#${r.index}` }), el("td", { text: `N=${r.n_arms}, α=${fmt((r.free_travel_rad * 180) / Math.PI)}°, R2=${fmt(r.outer_radius_m * 1e3)} mm` }), el("td", { text: r.reason })));
+  }
+  document.getElementById("infeasible-card").hidden = rows.length === 0;
 }
+
+// Three groups: meets every requirement, feasible but fails one, infeasible geometry.
+const GROUPS = [
+  { name: "meets every requirement", test: (r) => r.feasible && r.all_passed, symbol: "circle" },
+  { name: "fails a requirement", test: (r) => r.feasible && !r.all_passed, symbol: "circle-open" },
+  { name: "infeasible geometry", test: (r) => !r.feasible, symbol: "x" },
+];
 
 function renderResults() {
   const rows = state.rows;
@@ -196,42 +254,49 @@ function renderResults() {
   const [kx, ky, kc] = [selects.x.value, selects.y.value, selects.c.value];
   const [fx, fy, fc] = [describeField(kx), describeField(ky), describeField(kc)];
   const layout = baseLayout({ x: fx.label, y: fy.label });
+  const value = (r, k, f) => (r[k] === null || r[k] === undefined ? null : r[k] * f.factor);
   if (viewSelect.value === "heatmap") {
-    const xs = [...new Set(rows.map((r) => r[kx] * fx.factor))].sort((a, b) => a - b);
-    const ys = [...new Set(rows.map((r) => r[ky] * fy.factor))].sort((a, b) => a - b);
+    const usable = rows.filter((r) => value(r, kx, fx) !== null && value(r, ky, fy) !== null);
+    const xs = [...new Set(usable.map((r) => value(r, kx, fx)))].sort((a, b) => a - b);
+    const ys = [...new Set(usable.map((r) => value(r, ky, fy)))].sort((a, b) => a - b);
     const z = ys.map(() => xs.map(() => null));
-    for (const r of rows) {
-      const i = ys.indexOf(r[ky] * fy.factor);
-      const j = xs.indexOf(r[kx] * fx.factor);
-      const v = r[kc] * fc.factor;
-      if (z[i][j] === null || v > z[i][j]) z[i][j] = v; // best value where several designs share a cell
+    for (const r of usable) {
+      const v = value(r, kc, fc);
+      if (v === null) continue;
+      const i = ys.indexOf(value(r, ky, fy));
+      const j = xs.indexOf(value(r, kx, fx));
+      if (z[i][j] === null || v > z[i][j]) z[i][j] = v; // the best design where several share a cell
     }
     state.plotted = [];
-    draw("sweep-plot", [{ type: "heatmap", x: xs, y: ys, z, colorscale: "Viridis", colorbar: { title: { text: fc.label } }, name: fc.label }], layout);
+    draw("sweep-plot", [{ type: "heatmap", x: xs, y: ys, z, colorscale: "Viridis", colorbar: { title: { text: fc.label } }, name: fc.label, hoverongaps: false }], layout);
     return;
   }
-  const groups = [[true, "feasible", "circle"], [false, "infeasible", "x"]];
+  const colours = rows.map((r) => value(r, kc, fc)).filter((v) => v !== null);
+  const [cmin, cmax] = [Math.min(...colours), Math.max(...colours)];
   const traces = [];
   state.plotted = [];
-  for (const [ok, name, symbol] of groups) {
-    const subset = rows.filter((r) => feasibleRow(r) === ok);
+  GROUPS.forEach((g, gi) => {
+    const subset = rows.filter((r) => g.test(r) && value(r, kx, fx) !== null && value(r, ky, fy) !== null);
     state.plotted.push(subset);
     traces.push({
       type: "scatter",
       mode: "markers",
-      name: `${name} (${subset.length})`,
-      x: subset.map((r) => r[kx] * fx.factor),
-      y: subset.map((r) => r[ky] * fy.factor),
-      text: subset.map((r) => `N=${r.n_arms ?? "?"}, ${fmt(r[kc] * fc.factor)} ${fc.unit}`),
+      name: `${g.name} (${subset.length})`,
+      x: subset.map((r) => value(r, kx, fx)),
+      y: subset.map((r) => value(r, ky, fy)),
+      text: subset.map((r) => `design #${r.index}: N=${r.n_arms}, ${fc.label} = ${fmt(value(r, kc, fc))}`),
+      hoverinfo: "text+x+y",
       marker: {
-        symbol, size: ok ? 9 : 8,
-        color: subset.map((r) => r[kc] * fc.factor),
-        colorscale: "Viridis", cmin: Math.min(...rows.map((r) => r[kc] * fc.factor)), cmax: Math.max(...rows.map((r) => r[kc] * fc.factor)),
-        showscale: ok, colorbar: { title: { text: fc.label } },
-        line: { width: ok ? 0.5 : 1.5, color: ok ? "#1d2733" : undefined },
+        symbol: g.symbol,
+        size: 10,
+        color: gi === 2 ? "#b42318" : subset.map((r) => value(r, kc, fc)),
+        colorscale: "Viridis", cmin, cmax,
+        showscale: gi === 0,
+        colorbar: { title: { text: fc.label } },
+        line: { width: gi === 1 ? 2 : 0.5, color: gi === 0 ? "#1d2733" : undefined },
       },
     });
-  }
+  });
   draw("sweep-plot", traces, layout).then(() => bindClicks());
 }
 
@@ -248,12 +313,7 @@ function bindClicks() {
 }
 
 function openDesign(row) {
-  const params = new URLSearchParams();
-  if (row.design) params.set("design", JSON.stringify(row.design));
-  params.set("sweep", String(state.sweepId));
-  params.set("row", String(row.position ?? state.rows.indexOf(row)));
-  params.set("name", `sweep #${state.sweepId} design ${row.position ?? state.rows.indexOf(row)}`);
-  location.href = `/design.html?${params}`;
+  location.href = `/design.html?sweep=${state.sweepId}&row=${row.index}`;
 }
 
 for (const s of [...Object.values(selects), viewSelect]) s.addEventListener("change", renderResults);
