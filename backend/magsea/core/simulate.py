@@ -276,7 +276,7 @@ def parse_plant(
 # --------------------------------------------------------------------------- compiled loop
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _spring_eval(x: float, bp: NDArray[np.float64], c: NDArray[np.float64]) -> tuple[float, float]:
     m = bp.size - 1
     if x <= bp[0]:
@@ -297,126 +297,36 @@ def _spring_eval(x: float, bp: NDArray[np.float64], c: NDArray[np.float64]) -> t
     return v + d * (x - xc), d
 
 
-@njit(cache=True, nogil=True)
-def _signals(t: float, sc: NDArray[np.float64]) -> tuple[float, float, float]:
-    kind = int(sc[0])
+@njit(cache=True, nogil=True, inline="always")
+def _signals(
+    t: float,
+    kind: int,
+    level: float,
+    amp: float,
+    f0: float,
+    f1: float,
+    dur: float,
+    log_sweep: bool,
+    vamp: float,
+    growth: float,
+) -> tuple[float, float, float]:
+    """Reference, load velocity and load acceleration at time t.
+
+    ``growth`` is ``exp(log(f1/f0) t / dur)`` of a log sweep if the caller has it (> 0).
+    """
     if kind == 0:
-        return sc[1], 0.0, 0.0
-    f0, f1, dur = sc[3], sc[4], sc[5]
-    if sc[6] > 0.5:
+        return level, 0.0, 0.0
+    if log_sweep:
         lam = math.log(f1 / f0)
-        e = math.exp(lam * t / dur)
+        e = growth if growth > 0.0 else math.exp(lam * t / dur)
         ph = 2.0 * math.pi * f0 * dur / lam * (e - 1.0)
         f = f0 * e
     else:
         ph = 2.0 * math.pi * (f0 * t + 0.5 * (f1 - f0) * t * t / dur)
         f = f0 + (f1 - f0) * t / dur
     if kind == 1:
-        return sc[1] + sc[2] * math.sin(ph), 0.0, 0.0
-    amp = sc[7]
-    return sc[1], amp * math.sin(ph), amp * math.cos(ph) * 2.0 * math.pi * f
-
-
-@njit(cache=True, nogil=True)
-def _measure(
-    x0: float,
-    x1: float,
-    q: float,
-    v: float,
-    linear: bool,
-    k_lin: float,
-    n: float,
-    sp_x: NDArray[np.float64],
-    sp_c: NDArray[np.float64],
-) -> tuple[float, float, float, float]:
-    """Torque, torque rate, deflection and spring stiffness of a state."""
-    if linear:
-        return x0, x1, x0 / k_lin, k_lin
-    delta = n * x0 - q
-    tau, k = _spring_eval(delta, sp_x, sp_c)
-    return tau, k * (n * x1 - v), delta, k
-
-
-@njit(cache=True, nogil=True)
-def _control(
-    tau: float,
-    dtau: float,
-    delta: float,
-    ref: float,
-    cf: NDArray[np.float64],
-    pp: NDArray[np.float64],
-    tab_k: NDArray[np.float64],
-    tab_n2: NDArray[np.float64],
-    mod_x: NDArray[np.float64],
-    mod_c: NDArray[np.float64],
-) -> tuple[float, float, bool]:
-    """Current command, N2 used and whether the schedule was held at a grid edge."""
-    n1 = cf[1]
-    n2 = cf[2]
-    outside = False
-    if cf[0] > 0.5:
-        _, k_est = _spring_eval(delta, mod_x, mod_c)
-        kh = min(max(k_est, cf[8]), cf[9])
-        outside = kh != k_est
-        method = int(cf[4])
-        if method == 0:
-            n2 = (cf[5] * kh + cf[6]) / (kh + cf[7])
-        elif method == 1:
-            n2 = np.interp(kh, tab_k, tab_n2)
-        else:
-            n1, n2 = _closed_form_gains(
-                kh, pp[0], pp[1], pp[2], pp[3], pp[4], cf[10], cf[11], cf[12]
-            )
-    nff = n1 + pp[1] / pp[0]
-    u = nff * ref - n1 * tau - n2 * dtau
-    lim = cf[3]
-    if u > lim:
-        u = lim
-    elif u < -lim:
-        u = -lim
-    return u, n2, outside
-
-
-@njit(cache=True, nogil=True)
-def _deriv(
-    t: float,
-    x0: float,
-    x1: float,
-    q: float,
-    u_hold: float,
-    continuous: bool,
-    linear: bool,
-    k_lin: float,
-    pp: NDArray[np.float64],
-    sp_x: NDArray[np.float64],
-    sp_c: NDArray[np.float64],
-    cf: NDArray[np.float64],
-    tab_k: NDArray[np.float64],
-    tab_n2: NDArray[np.float64],
-    mod_x: NDArray[np.float64],
-    mod_c: NDArray[np.float64],
-    sc: NDArray[np.float64],
-) -> tuple[float, float, float, float, float, bool]:
-    g, n, rm, rd, im = pp[0], pp[1], pp[2], pp[3], pp[4]
-    ref, v, acc = _signals(t, sc)
-    tau, dtau, delta, _ = _measure(x0, x1, q, v, linear, k_lin, n, sp_x, sp_c)
-    n2 = 0.0
-    outside = False
-    if continuous:
-        u, n2, outside = _control(tau, dtau, delta, ref, cf, pp, tab_k, tab_n2, mod_x, mod_c)
-    else:
-        u = u_hold
-    if linear:
-        dx1 = (
-            g * n * k_lin / im * u
-            - n * n * k_lin / im * x0
-            - (rm + n * n * rd) / im * x1
-            - rm * k_lin / im * v
-            - k_lin * acc
-        )
-    else:
-        dx1 = (g * u - n * tau - rm * x1 - n * rd * (n * x1 - v)) / im
-    return x1, dx1, v, u, n2, outside
+        return level + amp * math.sin(ph), 0.0, 0.0
+    return level, vamp * math.sin(ph), vamp * math.cos(ph) * 2.0 * math.pi * f
 
 
 @njit(cache=True, nogil=True)
@@ -431,6 +341,7 @@ def _run(
     tab_n2: NDArray[np.float64],
     mod_x: NDArray[np.float64],
     mod_c: NDArray[np.float64],
+    same_model: bool,
     sc: NDArray[np.float64],
     state0: NDArray[np.float64],
     dt: float,
@@ -438,127 +349,143 @@ def _run(
     hold_every: int,
     rec_every: int,
 ) -> tuple[NDArray[np.float64], int, float]:
-    """Integrate; return the record (11 x n_rec), schedule clamps and max |deflection|."""
+    """Integrate; return the record (11 x n_rec), schedule clamps and max |deflection|.
+
+    Everything is unpacked into scalars and the four Runge-Kutta stages run in one
+    loop body, so the compiled code passes no arrays between functions per step.
+    """
+    g, n, rm, rd, im = pp[0], pp[1], pp[2], pp[3], pp[4]
+    scheduled = cf[0] > 0.5
+    n1_fix, n2_fix, lim = cf[1], cf[2], cf[3]
+    method = int(cf[4])
+    fa, fb, fc, k_lo, k_hi, q1, q2, rw = cf[5], cf[6], cf[7], cf[8], cf[9], cf[10], cf[11], cf[12]
+    kind = int(sc[0])
+    level, amp, f0, f1, dur = sc[1], sc[2], sc[3], sc[4], sc[5]
+    log_sweep = sc[6] > 0.5
+    vamp = sc[7]
+    n_over_g = n / g
+    a_u = g * n * k_lin / im
+    a_tau = n * n * k_lin / im
+    a_rate = (rm + n * n * rd) / im
+    a_v = rm * k_lin / im
     n_rec = n_steps // rec_every + 1
     rec = np.empty((11, n_rec))
     x0, x1, q = state0[0], state0[1], state0[2]
     continuous = hold_every == 0
-    n = pp[1]
     u_hold = 0.0
-    n2_hold = 0.0
+    n2_hold = n2_fix
     clamps = 0
     max_defl = 0.0
+    d0 = np.zeros(4)
+    d1 = np.zeros(4)
+    dq = np.zeros(4)
+    # signals at t (carried from the previous step's t + dt), t + dt/2 and t + dt
+    ref_a, v_a, acc_a = _signals(0.0, kind, level, amp, f0, f1, dur, log_sweep, vamp, 0.0)
+    # log sweep: exp(lam t / dur) by recurrence, recomputed exactly every 1024 steps
+    lam_dt = math.log(f1 / f0) / dur * dt if (kind != 0 and log_sweep) else 0.0
+    r_half = math.exp(0.5 * lam_dt)
+    r_full = math.exp(lam_dt)
+    growth = 1.0
+    ref_b, v_b, acc_b = ref_a, v_a, acc_a
+    ref_c, v_c, acc_c = ref_a, v_a, acc_a
     for i in range(n_steps + 1):
         t = i * dt
-        ref, v, _ = _signals(t, sc)
-        tau, dtau, delta, k = _measure(x0, x1, q, v, linear, k_lin, n, sp_x, sp_c)
-        if abs(delta) > max_defl:
-            max_defl = abs(delta)
-        u_now, n2_now, out_now = _control(
-            tau, dtau, delta, ref, cf, pp, tab_k, tab_n2, mod_x, mod_c
-        )
-        if not continuous and i % hold_every == 0:
-            u_hold = u_now
-            n2_hold = n2_now
-            if out_now:
-                clamps += 1
-        if i % rec_every == 0:
-            j = i // rec_every
-            rec[0, j] = t
-            rec[1, j] = tau
-            rec[2, j] = dtau
-            rec[3, j] = ref
-            rec[4, j] = u_now if continuous else u_hold
-            rec[5, j] = delta
-            rec[6, j] = k
-            rec[7, j] = n2_now if continuous else n2_hold
-            rec[8, j] = q
-            rec[9, j] = v
-            rec[10, j] = x1 if not linear else (dtau / k_lin + v) / n
+        if i > 0:
+            ref_a, v_a, acc_a = ref_c, v_c, acc_c
+        if i < n_steps:
+            if i % 1024 == 0:
+                growth = math.exp(lam_dt * i)
+            g_b = growth * r_half if log_sweep else 0.0
+            g_c = growth * r_full if log_sweep else 0.0
+            growth = growth * r_full
+            ref_b, v_b, acc_b = _signals(
+                t + 0.5 * dt, kind, level, amp, f0, f1, dur, log_sweep, vamp, g_b
+            )
+            ref_c, v_c, acc_c = _signals(
+                t + dt, kind, level, amp, f0, f1, dur, log_sweep, vamp, g_c
+            )
+        sample = (not continuous and i % hold_every == 0) or i % rec_every == 0 or i == n_steps
+        for s in range(4):
+            if s == 0:
+                y0, y1, yq = x0, x1, q
+                ref, v, acc = ref_a, v_a, acc_a
+            elif s < 3:
+                y0 = x0 + 0.5 * dt * d0[s - 1]
+                y1 = x1 + 0.5 * dt * d1[s - 1]
+                yq = q + 0.5 * dt * dq[s - 1]
+                ref, v, acc = ref_b, v_b, acc_b
+            else:
+                y0 = x0 + dt * d0[2]
+                y1 = x1 + dt * d1[2]
+                yq = q + dt * dq[2]
+                ref, v, acc = ref_c, v_c, acc_c
+            if linear:
+                tau, dtau, delta, k = y0, y1, y0 / k_lin, k_lin
+            else:
+                delta = n * y0 - yq
+                tau, k = _spring_eval(delta, sp_x, sp_c)
+                dtau = k * (n * y1 - v)
+            if continuous or s == 0:
+                n1, n2 = n1_fix, n2_fix
+                outside = False
+                if scheduled:
+                    if same_model:
+                        k_est = k
+                    else:
+                        _, k_est = _spring_eval(delta, mod_x, mod_c)
+                    kh = min(max(k_est, k_lo), k_hi)
+                    outside = kh != k_est
+                    if method == 0:
+                        n2 = (fa * kh + fb) / (kh + fc)
+                    elif method == 1:
+                        n2 = np.interp(kh, tab_k, tab_n2)
+                    else:
+                        n1, n2 = _closed_form_gains(kh, g, n, rm, rd, im, q1, q2, rw)
+                u = (n1 + n_over_g) * ref - n1 * tau - n2 * dtau
+                if u > lim:
+                    u = lim
+                elif u < -lim:
+                    u = -lim
+                if s == 0:
+                    if continuous:
+                        if outside and i < n_steps:
+                            clamps += 1
+                    elif i % hold_every == 0:
+                        u_hold = u
+                        n2_hold = n2
+                        if outside:
+                            clamps += 1
+                    if sample and i % rec_every == 0:
+                        j = i // rec_every
+                        rec[0, j] = t
+                        rec[1, j] = tau
+                        rec[2, j] = dtau
+                        rec[3, j] = ref
+                        rec[4, j] = u if continuous else u_hold
+                        rec[5, j] = delta
+                        rec[6, j] = k
+                        rec[7, j] = n2 if continuous else n2_hold
+                        rec[8, j] = yq
+                        rec[9, j] = v
+                        rec[10, j] = y1 if not linear else (dtau / k_lin + v) / n
+                    if abs(delta) > max_defl:
+                        max_defl = abs(delta)
+                    if i == n_steps:
+                        break
+            if not continuous:
+                u = u_hold
+            if linear:
+                acc1 = a_u * u - a_tau * y0 - a_rate * y1 - a_v * v - k_lin * acc
+            else:
+                acc1 = (g * u - n * tau - rm * y1 - n * rd * (n * y1 - v)) / im
+            d0[s] = y1
+            d1[s] = acc1
+            dq[s] = v
         if i == n_steps:
             break
-        h = dt
-        a1, b1, c1, _, _, o1 = _deriv(
-            t,
-            x0,
-            x1,
-            q,
-            u_hold,
-            continuous,
-            linear,
-            k_lin,
-            pp,
-            sp_x,
-            sp_c,
-            cf,
-            tab_k,
-            tab_n2,
-            mod_x,
-            mod_c,
-            sc,
-        )
-        a2, b2, c2, _, _, _ = _deriv(
-            t + 0.5 * h,
-            x0 + 0.5 * h * a1,
-            x1 + 0.5 * h * b1,
-            q + 0.5 * h * c1,
-            u_hold,
-            continuous,
-            linear,
-            k_lin,
-            pp,
-            sp_x,
-            sp_c,
-            cf,
-            tab_k,
-            tab_n2,
-            mod_x,
-            mod_c,
-            sc,
-        )
-        a3, b3, c3, _, _, _ = _deriv(
-            t + 0.5 * h,
-            x0 + 0.5 * h * a2,
-            x1 + 0.5 * h * b2,
-            q + 0.5 * h * c2,
-            u_hold,
-            continuous,
-            linear,
-            k_lin,
-            pp,
-            sp_x,
-            sp_c,
-            cf,
-            tab_k,
-            tab_n2,
-            mod_x,
-            mod_c,
-            sc,
-        )
-        a4, b4, c4, _, _, _ = _deriv(
-            t + h,
-            x0 + h * a3,
-            x1 + h * b3,
-            q + h * c3,
-            u_hold,
-            continuous,
-            linear,
-            k_lin,
-            pp,
-            sp_x,
-            sp_c,
-            cf,
-            tab_k,
-            tab_n2,
-            mod_x,
-            mod_c,
-            sc,
-        )
-        if continuous and o1:
-            clamps += 1
-        x0 += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        x1 += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-        q += h / 6.0 * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+        x0 += dt / 6.0 * (d0[0] + 2.0 * d0[1] + 2.0 * d0[2] + d0[3])
+        x1 += dt / 6.0 * (d1[0] + 2.0 * d1[1] + 2.0 * d1[2] + d1[3])
+        q += dt / 6.0 * (dq[0] + 2.0 * dq[1] + 2.0 * dq[2] + dq[3])
     return rec, clamps, max_defl
 
 
@@ -856,6 +783,7 @@ def simulate(
         setup.tab_n2,
         setup.model.breakpoints_rad,
         setup.model.coefficients,
+        setup.model is plant.spring,
         scenario.as_array(),
         state0,
         dt,
