@@ -1,0 +1,163 @@
+// Control page: LQR weights and plant parameters; gains over stiffness with the N2
+// fraction fit (Okken (2021), Fig. 20), closed-loop poles over the schedule, and step
+// responses of the linear plants for the low, high and scheduled gains (Fig. 18/21).
+
+import "./layout.js";
+import { api, clearErrors, showError } from "./api.js";
+import { baseLayout, COLORS, draw, line, placeholder, points } from "./plots.js";
+import { el, fmt } from "./units.js";
+import { simulateAll } from "./simjobs.js";
+
+const form = document.getElementById("control-form");
+const status = document.getElementById("control-status");
+
+// Read the form into {q1, q2, r, k_min..., points, params: {...}} (dotted data-field names).
+function readControlForm() {
+  const out = { params: {} };
+  for (const input of form.querySelectorAll("[data-field]")) {
+    if (input.value.trim() === "") continue;
+    const value = input.dataset.int !== undefined ? Math.round(Number(input.value)) : Number(input.value);
+    const [head, tail] = input.dataset.field.split(".");
+    if (tail) out[head][tail] = value;
+    else out[head] = value;
+  }
+  return out;
+}
+
+function gainsTable(low, high) {
+  const tbody = document.querySelector("#gains-table tbody");
+  tbody.replaceChildren();
+  for (const r of [low, high]) {
+    const poles = r.poles.map((p) => `${fmt(p.real)} ${p.imag >= 0 ? "+" : "−"} ${fmt(Math.abs(p.imag))}j`).join(", ");
+    tbody.append(el("tr", { dataset: { k: r.stiffness_nm_per_rad } },
+      el("td", { text: fmt(r.stiffness_nm_per_rad) }),
+      el("td", { class: "num", text: fmt(r.n1, 6) }),
+      el("td", { class: "num", text: fmt(r.n2, 5) }),
+      el("td", { class: "num", text: fmt(r.n_ff, 6) }),
+      el("td", { text: `${poles}${r.stable ? "" : " (unstable)"}` })));
+  }
+}
+
+function fractionFit(schedule) {
+  const box = document.getElementById("fraction-fit");
+  box.replaceChildren();
+  const f = schedule.fit;
+  const add = (label, value, id) => box.append(el("div", { class: "readout" }, el("div", { class: "label", text: label }), el("div", { class: "value", id, text: value })));
+  add("a [As/Nm]", fmt(f.a, 4), "fit-a");
+  add("b [As/rad]", fmt(f.b, 4), "fit-b");
+  add("c [Nm/rad]", fmt(f.c, 4), "fit-c");
+  add("max rel. error [%]", fmt(f.max_rel_error * 100, 3), "fit-max-error");
+  add("N1 variation [%]", fmt(schedule.n1_relative_variation * 100, 3), "n1-variation");
+  add("every scheduled loop stable", schedule.all_stable ? "yes" : "no", "all-stable");
+}
+
+// N1 is constant to rounding: show it from 0 so that the numerical noise stays flat.
+function gainLayout(s) {
+  const layout = baseLayout({ x: "stiffness k [Nm/rad]", y: "N1 [A/Nm]", y2: "N2 [As/Nm]" });
+  layout.yaxis.range = [0, 1.25 * Math.max(...s.n1)];
+  layout.yaxis2.range = [0, 1.25 * Math.max(...s.n2)];
+  return layout;
+}
+
+function gainsPlot(s) {
+  const k = s.stiffness_nm_per_rad;
+  draw("gains-plot", [
+    line(k, s.n1, "N1 [A/Nm]", { color: COLORS[0] }),
+    points(k, s.n2, "N2 LQR [As/Nm]", { color: COLORS[1], size: 5, extra: { yaxis: "y2" } }),
+    line(k, s.fraction_n2, "N2 fraction fit", { color: COLORS[2], yaxis: "y2", dash: "dash" }),
+  ], gainLayout(s));
+}
+
+function polesPlot(s) {
+  // One trace per closed-loop pole branch, coloured by the stiffness of the grid point.
+  const k = s.stiffness_nm_per_rad;
+  const traces = [0, 1].map((branch) => ({
+    type: "scatter",
+    mode: "markers",
+    name: branch === 0 ? "poles (colour: k [Nm/rad])" : "conjugates",
+    showlegend: branch === 0,
+    x: s.poles.map((row) => row[branch].real),
+    y: s.poles.map((row) => row[branch].imag),
+    text: k.map((v) => `k = ${fmt(v)} Nm/rad`),
+    marker: { size: 6, color: k, colorscale: "Viridis", showscale: branch === 0, colorbar: { title: { text: "k [Nm/rad]" } } },
+  }));
+  draw("poles-plot", traces, baseLayout({ x: "real part [rad/s]", y: "imaginary part [rad/s]" }));
+}
+
+// The linear plants at both ends of the range, each with the LQR tuned at the low
+// stiffness, the LQR tuned at the high stiffness and the gain-scheduled LQR.
+async function stepResponses(body) {
+  const note = document.getElementById("step-note");
+  const kLow = body.k_min_nm_per_rad;
+  const kHigh = body.k_max_nm_per_rad;
+  const weights = { q1: body.q1, q2: body.q2, r: body.r };
+  const controllers = [
+    { kind: "lqr", stiffness_nm_per_rad: kLow, ...weights },
+    { kind: "lqr", stiffness_nm_per_rad: kHigh, ...weights },
+    { kind: "scheduled", k_min_nm_per_rad: kLow, k_max_nm_per_rad: kHigh, ...weights },
+  ];
+  const bodies = [];
+  for (const k of [kLow, kHigh]) {
+    for (const controller of controllers) {
+      bodies.push({
+        plant: { kind: "linear", stiffness_nm_per_rad: k },
+        controller,
+        scenario: { kind: "step", tau0_nm: 0, tau1_nm: 1 },
+        params: body.params,
+      });
+    }
+  }
+  note.textContent = "simulating…";
+  try {
+    const runs = await simulateAll(bodies, { onProgress: (p) => (note.textContent = `simulating… ${Math.round(p * 100)} %`) });
+    const traces = runs.map((run, i) => {
+      const r = run.result;
+      return line(r.series.time_s.map((t) => t * 1e3), r.series.torque_nm, `${r.plant.label} · ${r.controller.label}`, {
+        color: COLORS[i % 3], dash: i < 3 ? "solid" : "dash",
+      });
+    });
+    draw("step-plot", traces, baseLayout({ x: "time [ms]", y: "torque τ [Nm]" }));
+    note.textContent = "1 Nm step from rest; solid: low-stiffness plant, dashed: high-stiffness plant";
+  } catch (err) {
+    note.textContent = "";
+    showError(err);
+    placeholder("step-plot", "The step responses could not be simulated.");
+  }
+}
+
+async function compute() {
+  clearErrors(form);
+  const v = readControlForm();
+  const body = {
+    q1: v.q1, q2: v.q2, r: v.r, params: v.params,
+    k_min_nm_per_rad: v.k_min_nm_per_rad, k_max_nm_per_rad: v.k_max_nm_per_rad, points: v.points,
+  };
+  status.textContent = "computing…";
+  try {
+    const lqrBody = (k) => ({ stiffness_nm_per_rad: k, q1: v.q1, q2: v.q2, r: v.r, params: v.params, analyse: false });
+    const [schedule, low, high] = await Promise.all([
+      api.post("/api/control/schedule", body),
+      api.post("/api/control/lqr", lqrBody(body.k_min_nm_per_rad)),
+      api.post("/api/control/lqr", lqrBody(body.k_max_nm_per_rad)),
+    ]);
+    gainsTable(low, high);
+    fractionFit(schedule);
+    gainsPlot(schedule);
+    polesPlot(schedule);
+    status.textContent = `${schedule.stiffness_nm_per_rad.length} grid points`;
+    await stepResponses(body);
+  } catch (err) {
+    status.textContent = "";
+    showError(err, form);
+  }
+}
+
+form.addEventListener("submit", (event) => {
+  event.preventDefault();
+  compute();
+});
+
+placeholder("gains-plot", "computing…");
+placeholder("poles-plot", "computing…");
+placeholder("step-plot", "computing…");
+compute();
