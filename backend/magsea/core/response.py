@@ -111,9 +111,19 @@ def step_metrics(
     if t.shape != y.shape or t.ndim != 1 or t.size < 3:
         raise input_error("torque_nm", "match time_s (1-d, at least 3 samples)", y.shape)
     t0 = t - t[0]
-    info = control.step_info(
-        y - float(tau0), t0, final_output=step, SettlingTimeThreshold=settling_band
-    )
+    rel = (y - float(tau0)) / step
+    if np.any(rel >= 0.9):
+        info = control.step_info(
+            y - float(tau0), t0, final_output=step, SettlingTimeThreshold=settling_band
+        )
+    else:  # never reached 90 %: step_info cannot measure it; report what can be
+        info = {
+            "RiseTime": None,
+            "SettlingTime": None,
+            "Overshoot": 0.0,
+            "Undershoot": float(max(0.0, -100.0 * np.min(rel))),
+            "PeakTime": float(t0[int(np.argmax(np.abs(y - float(tau0))))]),
+        }
     peak_current = effort = None
     if current_a is not None:
         i = np.asarray(current_a, dtype=float)

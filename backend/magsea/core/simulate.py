@@ -238,13 +238,15 @@ def parse_scenario(text: str, **options: Any) -> Scenario:
     """
     parts = str(text).strip().lower().split(":")
     try:
-        if parts[0] == "step" and len(parts) == 3:
-            return Scenario("step", tau0_nm=float(parts[1]), tau1_nm=float(parts[2]), **options)
-        if parts[0] in ("tracking", "transparency") and len(parts) in (1, 2):
-            offset = float(parts[1]) if len(parts) == 2 else 0.0
-            return Scenario(parts[0], offset_nm=offset, **options)  # type: ignore[arg-type]
+        values = [float(v) for v in parts[1:]]
     except ValueError:
-        pass
+        values = None
+    if values is not None:
+        if parts[0] == "step" and len(values) == 2:
+            return Scenario("step", tau0_nm=values[0], tau1_nm=values[1], **options)
+        if parts[0] in ("tracking", "transparency") and len(values) <= 1:
+            offset = values[0] if values else 0.0
+            return Scenario(parts[0], offset_nm=offset, **options)  # type: ignore[arg-type]
     raise input_error(
         "scenario", "be step:TAU0:TAU1, tracking:OFFSET or transparency:SETPOINT (Nm)", text
     )

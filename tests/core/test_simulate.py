@@ -1,0 +1,212 @@
+"""The compiled simulator against python-control, solve_ivp and the plant's physics."""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+
+import control
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy.integrate import cumulative_trapezoid, solve_ivp
+
+from magsea.core.actuator import Plant, element_spring, linear_spring, okken2021_polynomial_spring
+from magsea.core.control import Controller, ScheduleRangeWarning, parse_controller
+from magsea.core.presets import get_preset
+from magsea.core.simulate import (
+    Scenario,
+    choose_step,
+    linear_closed_loop,
+    parse_plant,
+    parse_scenario,
+    reference_rhs,
+    simulate,
+)
+from magsea.errors import ControlError, InputError
+
+CONTROLLERS = ("lqr:30", "lqr:300", "scheduled")
+
+
+@pytest.fixture(scope="module")
+def poly_spring():
+    return okken2021_polynomial_spring()
+
+
+@pytest.mark.parametrize("k", [30.0, 300.0])
+@pytest.mark.parametrize("code", CONTROLLERS)
+def test_linear_plant_step_equals_python_control(k, code):
+    plant = Plant.linear(k)
+    ctrl = parse_controller(code)
+    res = simulate(plant, ctrl, parse_scenario("step:4.5:5.5", duration_s=0.01))
+    sys = linear_closed_loop(plant, ctrl)
+    # from equilibrium at 4.5 Nm: response = 4.5 + step response of 1 Nm
+    ref = control.step_response(sys, res.time_s)
+    outputs = np.asarray(ref.outputs).reshape(2, -1)
+    assert_allclose(res.series["torque_nm"], 4.5 + outputs[0], atol=2e-6)
+    assert_allclose(
+        res.series["current_a"][1:], (16 / 225) / 0.0525 * 4.5 + outputs[1][1:], atol=2e-4
+    )
+
+
+@pytest.mark.parametrize("scenario", ["step:0:1", "transparency:2", "tracking:1"])
+def test_nonlinear_plant_with_linear_spring_equals_linear_plant(scenario):
+    sc = parse_scenario(scenario, duration_s=0.02, f0_hz=50.0, f1_hz=500.0)
+    ctrl = parse_controller("lqr:30")
+    lin = simulate(Plant.linear(30.0), ctrl, sc, dt_s=5e-6)
+    nl = simulate(Plant.nonlinear(linear_spring(30.0)), ctrl, sc, dt_s=5e-6)
+    assert_allclose(nl.series["torque_nm"], lin.series["torque_nm"], atol=1e-7)
+    assert_allclose(nl.series["current_a"], lin.series["current_a"], atol=1e-5)
+    assert_allclose(nl.series["deflection_rad"], lin.series["deflection_rad"], atol=1e-9)
+
+
+@pytest.mark.parametrize("code", CONTROLLERS)
+@pytest.mark.parametrize("rate", [None, 20_000.0])
+def test_zero_steady_state_error_on_the_nonlinear_plant(poly_spring, code, rate):
+    ctrl = parse_controller(code, sample_rate_hz=rate)
+    for tau0, tau1 in ((0.0, 1.0), (9.0, 10.0), (10.0, 0.0)):
+        res = simulate(
+            Plant.nonlinear(poly_spring),
+            ctrl,
+            Scenario(tau0_nm=tau0, tau1_nm=tau1, duration_s=0.05),
+        )
+        assert abs(res.metrics["final_error_nm"]) < 1e-4
+        assert res.metrics["settling_time_s"] is not None
+
+
+def test_accuracy_against_solve_ivp_on_a_10ms_step(poly_spring):
+    for plant, code, scenario in (
+        (Plant.nonlinear(poly_spring), "scheduled", "step:0:10"),
+        (Plant.nonlinear(poly_spring), "lqr:300", "step:4.5:5.5"),
+        (Plant.nonlinear(poly_spring), "scheduled:exact", "step:9:10"),
+        (Plant.linear(30.0), "lqr:300", "step:0:1"),
+    ):
+        ctrl = parse_controller(code)
+        sc = parse_scenario(scenario, duration_s=0.01)
+        res = simulate(plant, ctrl, sc)  # step size chosen from the poles
+        rhs, x0 = reference_rhs(plant, ctrl, sc)
+        ref = solve_ivp(
+            rhs,
+            (0.0, res.time_s[-1]),
+            x0,
+            method="DOP853",
+            rtol=1e-10,
+            atol=1e-12,
+            t_eval=res.time_s,
+        )
+        assert ref.success
+        tau = np.array([plant.measure(x)[0] for x in ref.y.T])
+        assert np.max(np.abs(tau - res.series["torque_nm"])) < 1e-4, (scenario, code)
+
+
+def test_step_size_from_the_fastest_pole(poly_spring):
+    plant = Plant.linear(300.0)
+    ctrl = parse_controller("lqr:300")
+    dt = choose_step(plant, ctrl, Scenario())
+    fastest = np.max(np.abs(linear_closed_loop(plant, ctrl).poles()))
+    assert_allclose(dt * fastest, 0.05, rtol=1e-9)
+    assert choose_step(plant, ctrl, parse_scenario("tracking:0")) <= 1 / (50 * 1000.0)
+    # the low-stiffness gains on the stiff end of the spring have a fast real pole
+    nl = Plant.nonlinear(poly_spring)
+    assert choose_step(nl, parse_controller("lqr:30"), Scenario()) < choose_step(
+        nl, parse_controller("lqr:300"), Scenario()
+    )
+
+
+def test_discrete_controller_holds_the_current_and_converges_to_continuous(poly_spring):
+    plant = Plant.nonlinear(poly_spring)
+    sc = parse_scenario("step:4.5:5.5", duration_s=0.01)
+    cont = simulate(plant, parse_controller("scheduled"), sc)
+    disc = simulate(plant, parse_controller("scheduled", sample_rate_hz=10_000.0), sc)
+    u = disc.series["current_a"]
+    per = round(1e-4 / disc.dt_s)
+    blocks = u[: (u.size // per) * per].reshape(-1, per)
+    assert np.all(blocks == blocks[:, :1])  # zero-order hold
+    errors = []
+    for rate in (5_000.0, 50_000.0, 1e6):
+        run = simulate(plant, parse_controller("scheduled", sample_rate_hz=rate), sc)
+        errors.append(
+            np.max(
+                np.abs(
+                    np.interp(cont.time_s, run.time_s, run.series["torque_nm"])
+                    - cont.series["torque_nm"]
+                )
+            )
+        )
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 1e-3
+
+
+def test_current_limit_saturates(poly_spring):
+    plant = Plant.nonlinear(poly_spring)
+    sc = parse_scenario("step:0:10", duration_s=0.03)
+    free = simulate(plant, parse_controller("lqr:30"), sc)
+    limited = simulate(plant, parse_controller("lqr:30", current_limit_a=20.0), sc)
+    assert free.metrics["peak_current_a"] > 50
+    assert_allclose(limited.metrics["peak_current_a"], 20.0)
+    assert limited.metrics["rise_time_s"] > free.metrics["rise_time_s"]
+
+
+def test_schedule_outside_grid_warns_and_holds():
+    spring = element_spring(get_preset("okken2021-prototype"))  # k up to ~378 Nm/rad
+    plant = Plant.nonlinear(spring)
+    with pytest.warns(ScheduleRangeWarning, match="outside its grid"):
+        res = simulate(
+            plant, parse_controller("scheduled"), parse_scenario("step:9:11", duration_s=0.01)
+        )
+    assert res.metrics["schedule_clamped_updates"] > 0
+    assert any("outside its grid" in w for w in res.warnings)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        simulate(plant, parse_controller("scheduled"), parse_scenario("step:0:1", duration_s=0.01))
+
+
+def test_result_is_json_safe_and_decimated(poly_spring):
+    res = simulate(
+        Plant.nonlinear(poly_spring), parse_controller("scheduled"), Scenario(duration_s=0.02)
+    )
+    d = res.to_dict(max_points=500)
+    text = json.dumps(d, allow_nan=False)
+    assert len(d["series"]["time_s"]) <= 500
+    assert d["samples"] == res.time_s.size > 500
+    assert set(d["metrics"]) >= {
+        "settling_time_s",
+        "rise_time_s",
+        "overshoot_pct",
+        "peak_current_a",
+    }
+    assert "NaN" not in text
+
+
+def test_transparency_load_motion_is_imposed():
+    res = simulate(
+        Plant.linear(30.0),
+        parse_controller("lqr:30"),
+        parse_scenario("transparency:0", duration_s=1.0, f0_hz=1.0, f1_hz=10.0),
+        estimate=False,
+        record_rate_hz=20_000.0,
+    )
+    t = res.time_s
+    v = res.series["load_velocity_rad_per_s"]
+    phase = 2 * math.pi * 1.0 * 1.0 / math.log(10) * np.expm1(math.log(10) * t)
+    assert_allclose(v, 0.1 * np.sin(phase), atol=1e-9)
+    assert_allclose(
+        res.series["load_angle_rad"], cumulative_trapezoid(v, t, initial=0.0), atol=1e-8
+    )
+
+
+def test_parsers_and_validation():
+    assert parse_plant("linear:30").code == "linear:30"
+    with pytest.raises(ControlError, match="spring"):
+        parse_plant("nonlinear")
+    with pytest.raises(InputError, match="scenario"):
+        parse_scenario("ramp:1")
+    with pytest.raises(InputError, match="tau1_nm"):
+        parse_scenario("step:1:1")
+    with pytest.raises(InputError, match="duration_s"):
+        Scenario(duration_s=-1)
+    with pytest.raises(InputError, match="dt_s"):
+        simulate(Plant.linear(30.0), Controller(), Scenario(), dt_s=1.0)
+    with pytest.raises(ControlError, match="sample_rate_hz"):
+        reference_rhs(Plant.linear(30.0), Controller(sample_rate_hz=1000.0), Scenario())
