@@ -148,7 +148,7 @@ def test_nonlinear_plant_linearised_at_rest_is_the_linear_plant_at_k0():
     x0 = nl.equilibrium(0.0)
 
     def tau_rates(x, u):
-        tau, dtau, _ = nl.measure(x)
+        _, dtau, _ = nl.measure(x)
         d = nl.derivative(x, u)
         k = spring.stiffness_nm_per_rad(n * x[0])
         return np.array([dtau, k * n * d[1]])
@@ -156,8 +156,8 @@ def test_nonlinear_plant_linearised_at_rest_is_the_linear_plant_at_k0():
     base = tau_rates(x0, 0.0)
     # perturb torque (through phi) and torque rate (through dphi)
     jac = np.empty((2, 2))
-    jac[:, 0] = (tau_rates(x0 + [eps / (k0 * n), 0, 0], 0.0) - base) / eps
-    jac[:, 1] = (tau_rates(x0 + [0, eps / (k0 * n), 0], 0.0) - base) / eps
+    jac[:, 0] = (tau_rates(x0 + np.array([eps / (k0 * n), 0, 0]), 0.0) - base) / eps
+    jac[:, 1] = (tau_rates(x0 + np.array([0, eps / (k0 * n), 0]), 0.0) - base) / eps
     b = (tau_rates(x0, 1e-6) - base) / 1e-6
     assert_allclose(jac, lin.A, rtol=1e-5, atol=1e-6)
     assert_allclose(b, lin.B.ravel(), rtol=1e-6)
