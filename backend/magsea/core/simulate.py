@@ -279,7 +279,14 @@ def parse_plant(
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _spring_eval(x: float, bp: NDArray[np.float64], c: NDArray[np.float64]) -> tuple[float, float]:
+def _spring_eval(
+    x: float, bp: NDArray[np.float64], c: NDArray[np.float64], inv_h: float
+) -> tuple[float, float]:
+    """Torque and stiffness of a piecewise polynomial, extended linearly at the ends.
+
+    ``inv_h > 0`` marks equally spaced breakpoints (1 / spacing): the interval is then
+    found by one multiplication instead of a binary search.
+    """
     m = bp.size - 1
     if x <= bp[0]:
         i = 0
@@ -288,7 +295,18 @@ def _spring_eval(x: float, bp: NDArray[np.float64], c: NDArray[np.float64]) -> t
         i = m - 1
         xc = bp[m]
     else:
-        i = int(np.searchsorted(bp, x, side="right")) - 1
+        if inv_h > 0.0:
+            i = min(int((x - bp[0]) * inv_h), m - 1)
+        else:
+            lo = 0
+            hi = m
+            while hi - lo > 1:
+                mid = (lo + hi) >> 1
+                if bp[mid] <= x:
+                    lo = mid
+                else:
+                    hi = mid
+            i = lo
         xc = x
     dx = xc - bp[i]
     v = c[0, i]
@@ -297,6 +315,14 @@ def _spring_eval(x: float, bp: NDArray[np.float64], c: NDArray[np.float64]) -> t
         d = d * dx + v
         v = v * dx + c[j, i]
     return v + d * (x - xc), d
+
+
+def _uniform_inverse_spacing(bp: NDArray[np.float64]) -> float:
+    """``1 / spacing`` if the breakpoints are equally spaced, else 0."""
+    h = np.diff(bp)
+    if h.size and np.all(np.abs(h - h.mean()) <= 1e-9 * h.mean()):
+        return float(1.0 / h.mean())
+    return 0.0
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -344,6 +370,8 @@ def _run(
     mod_x: NDArray[np.float64],
     mod_c: NDArray[np.float64],
     same_model: bool,
+    sp_inv_h: float,
+    mod_inv_h: float,
     sc: NDArray[np.float64],
     state0: NDArray[np.float64],
     dt: float,
@@ -366,6 +394,8 @@ def _run(
     log_sweep = sc[6] > 0.5
     vamp = sc[7]
     n_over_g = n / g
+    inv_im = 1.0 / im
+    inv_k_lin = 1.0 / k_lin
     a_u = g * n * k_lin / im
     a_tau = n * n * k_lin / im
     a_rate = (rm + n * n * rd) / im
@@ -379,6 +409,9 @@ def _run(
     clamps = 0
     max_defl = 0.0
     d0 = np.zeros(4)
+    j = 0
+    hold_count = 0
+    rec_count = 0
     d1 = np.zeros(4)
     dq = np.zeros(4)
     # signals at t (carried from the previous step's t + dt), t + dt/2 and t + dt
@@ -395,7 +428,7 @@ def _run(
         if i > 0:
             ref_a, v_a, acc_a = ref_c, v_c, acc_c
         if i < n_steps:
-            if i % 1024 == 0:
+            if (i & 1023) == 0:
                 growth = math.exp(lam_dt * i)
             g_b = growth * r_half if log_sweep else 0.0
             g_c = growth * r_full if log_sweep else 0.0
@@ -406,7 +439,16 @@ def _run(
             ref_c, v_c, acc_c = _signals(
                 t + dt, kind, level, amp, f0, f1, dur, log_sweep, vamp, g_c
             )
-        sample = (not continuous and i % hold_every == 0) or i % rec_every == 0 or i == n_steps
+        hold_now = False
+        if not continuous:
+            hold_now = hold_count == 0
+            hold_count += 1
+            if hold_count == hold_every:
+                hold_count = 0
+        rec_now = rec_count == 0
+        rec_count += 1
+        if rec_count == rec_every:
+            rec_count = 0
         for s in range(4):
             if s == 0:
                 y0, y1, yq = x0, x1, q
@@ -422,10 +464,10 @@ def _run(
                 yq = q + dt * dq[2]
                 ref, v, acc = ref_c, v_c, acc_c
             if linear:
-                tau, dtau, delta, k = y0, y1, y0 / k_lin, k_lin
+                tau, dtau, delta, k = y0, y1, y0 * inv_k_lin, k_lin
             else:
                 delta = n * y0 - yq
-                tau, k = _spring_eval(delta, sp_x, sp_c)
+                tau, k = _spring_eval(delta, sp_x, sp_c, sp_inv_h)
                 dtau = k * (n * y1 - v)
             if continuous or s == 0:
                 n1, n2 = n1_fix, n2_fix
@@ -434,7 +476,7 @@ def _run(
                     if same_model:
                         k_est = k
                     else:
-                        _, k_est = _spring_eval(delta, mod_x, mod_c)
+                        _, k_est = _spring_eval(delta, mod_x, mod_c, mod_inv_h)
                     kh = min(max(k_est, k_lo), k_hi)
                     outside = kh != k_est
                     if method == 0:
@@ -452,13 +494,12 @@ def _run(
                     if continuous:
                         if outside and i < n_steps:
                             clamps += 1
-                    elif i % hold_every == 0:
+                    elif hold_now:
                         u_hold = u
                         n2_hold = n2
                         if outside:
                             clamps += 1
-                    if sample and i % rec_every == 0:
-                        j = i // rec_every
+                    if rec_now:
                         rec[0, j] = t
                         rec[1, j] = tau
                         rec[2, j] = dtau
@@ -470,6 +511,7 @@ def _run(
                         rec[8, j] = yq
                         rec[9, j] = v
                         rec[10, j] = y1 if not linear else (dtau / k_lin + v) / n
+                        j += 1
                     if abs(delta) > max_defl:
                         max_defl = abs(delta)
                     if i == n_steps:
@@ -479,7 +521,7 @@ def _run(
             if linear:
                 acc1 = a_u * u - a_tau * y0 - a_rate * y1 - a_v * v - k_lin * acc
             else:
-                acc1 = (g * u - n * tau - rm * y1 - n * rd * (n * y1 - v)) / im
+                acc1 = (g * u - n * tau - rm * y1 - n * rd * (n * y1 - v)) * inv_im
             d0[s] = y1
             d1[s] = acc1
             dq[s] = v
@@ -697,6 +739,7 @@ def simulate(
     dt_s: float | None = None,
     record_rate_hz: float | None = None,
     estimate: bool = True,
+    warn: bool = True,
 ) -> SimulationResult:
     """Simulate plant + controller in a scenario with the compiled integrator.
 
@@ -714,6 +757,9 @@ def simulate(
         Recording rate (default: every step for a step; ``10 f1`` for a sweep).
     estimate : bool
         Compute the frequency response of a sweep.
+    warn : bool
+        Issue a :class:`ScheduleRangeWarning` when the schedule left its grid (the
+        note is in ``result.warnings`` either way).
 
     Returns
     -------
@@ -786,6 +832,8 @@ def simulate(
         setup.model.breakpoints_rad,
         setup.model.coefficients,
         setup.model is plant.spring,
+        _uniform_inverse_spacing(sp_x),
+        _uniform_inverse_spacing(setup.model.breakpoints_rad),
         scenario.as_array(),
         state0,
         dt,
@@ -806,7 +854,8 @@ def simulate(
             f"{clamps} controller updates; the nearest gain was held"
         )
         notes.append(msg)
-        warnings.warn(msg, ScheduleRangeWarning, stacklevel=2)
+        if warn:
+            warnings.warn(msg, ScheduleRangeWarning, stacklevel=2)
     if plant.kind == "nonlinear":
         lo, hi = plant.spring.deflection_range_rad
         if max_defl > min(-lo, hi):
