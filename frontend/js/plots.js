@@ -18,7 +18,7 @@ export function baseLayout({ x = "", y = "", title = "", y2 = null, extra = {} }
     margin: { l: 60, r: y2 ? 60 : 20, t: title ? 36 : 14, b: 46 },
     xaxis: axis(x),
     yaxis: axis(y),
-    legend: { orientation: "h", y: -0.22, font: { size: 11 } },
+    legend: { orientation: "h", x: 0, y: 1.02, yanchor: "bottom", font: { size: 11 } },
     paper_bgcolor: "#ffffff",
     plot_bgcolor: "#ffffff",
     font: { family: "system-ui, sans-serif", size: 12, color: "#1d2733" },

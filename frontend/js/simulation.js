@@ -47,11 +47,9 @@ async function springBody() {
   if (kind === "preset") return { source: "preset", preset: ref };
   if (kind === "design") return { source: "design", design_id: Number(ref) };
   if (kind === "session") {
-    // A measured static test: its analysed torque-deflection points.
-    const analysis = await api.get(`/api/sessions/${ref}/analysis`);
-    const spring = analysis.spring || analysis.simulation_spring;
-    if (spring) return spring;
-    return { source: "points", deflection_rad: analysis.deflection_rad, torque_nm: analysis.torque_nm, smooth: true };
+    // A measured static test: its loading points, through a smoothing spline.
+    const measured = await api.get(`/api/sessions/${ref}/spring`);
+    return { source: "points", deflection_rad: measured.deflection_rad, torque_nm: measured.torque_nm, smooth: true };
   }
   return {};
 }
