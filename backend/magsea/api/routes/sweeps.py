@@ -58,8 +58,8 @@ def _spec(session: Session, body: SweepCreate, max_designs: int) -> tuple[SweepS
         mode = "grid" if body.grid is not None else "ranges"
         if exc.field in AXES:
             exc.field = f"{mode}.{exc.field}"
-        elif exc.field in ("grid", "axes", "axis"):
-            exc.field = mode
+        elif exc.field in ("axes", "axis") or (exc.field == "grid" and body.grid is None):
+            exc.field = mode if (body.grid or body.ranges) else "grid"
         raise
     if spec.size > max_designs:
         msg = (

@@ -4,13 +4,18 @@ from __future__ import annotations
 
 import datetime as dt
 import math
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
 from magsea.api.schemas.common import JobError, JobStatus, StrictModel
 from magsea.api.schemas.element import DesignSource, RequirementSetIn
 
+Arms = Annotated[int, Field(ge=1, le=64)]
+FreeTravel = Annotated[float, Field(gt=0, lt=math.pi)]
+OuterRadius = Annotated[float, Field(ge=0.005, le=2.0)]
+Height = Annotated[float, Field(ge=0.0005, le=0.5)]
+Remanence = Annotated[float, Field(ge=0.1, le=1.6)]
 Grade = Literal["N35", "N38", "N40", "N42", "N45", "N48", "N50", "N52"]
 _MAX_VALUES = 100
 
@@ -18,11 +23,15 @@ _MAX_VALUES = 100
 class SweepGrid(StrictModel):
     """Grid mode: the values of each swept axis (the sweep is their product)."""
 
-    n_arms: list[int] | None = Field(default=None, min_length=1, max_length=64)
-    free_travel_rad: list[float] | None = Field(default=None, min_length=1, max_length=_MAX_VALUES)
-    outer_radius_m: list[float] | None = Field(default=None, min_length=1, max_length=_MAX_VALUES)
-    magnet_height_m: list[float] | None = Field(default=None, min_length=1, max_length=_MAX_VALUES)
-    remanence_t: list[float] | None = Field(default=None, min_length=1, max_length=_MAX_VALUES)
+    n_arms: list[Arms] | None = Field(default=None, min_length=1, max_length=64)
+    free_travel_rad: list[FreeTravel] | None = Field(
+        default=None, min_length=1, max_length=_MAX_VALUES
+    )
+    outer_radius_m: list[OuterRadius] | None = Field(
+        default=None, min_length=1, max_length=_MAX_VALUES
+    )
+    magnet_height_m: list[Height] | None = Field(default=None, min_length=1, max_length=_MAX_VALUES)
+    remanence_t: list[Remanence] | None = Field(default=None, min_length=1, max_length=_MAX_VALUES)
     grade: list[Grade] | None = Field(default=None, min_length=1, max_length=8)
     magnet_type: list[Literal["box", "arc"]] | None = Field(
         default=None, min_length=1, max_length=2
@@ -32,11 +41,11 @@ class SweepGrid(StrictModel):
 class SweepRanges(StrictModel):
     """Random mode: ``[low, high]`` of numeric axes, choices of categorical axes."""
 
-    n_arms: list[int] | None = Field(default=None, min_length=2, max_length=2)
-    free_travel_rad: list[float] | None = Field(default=None, min_length=2, max_length=2)
-    outer_radius_m: list[float] | None = Field(default=None, min_length=2, max_length=2)
-    magnet_height_m: list[float] | None = Field(default=None, min_length=2, max_length=2)
-    remanence_t: list[float] | None = Field(default=None, min_length=2, max_length=2)
+    n_arms: list[Arms] | None = Field(default=None, min_length=2, max_length=2)
+    free_travel_rad: list[FreeTravel] | None = Field(default=None, min_length=2, max_length=2)
+    outer_radius_m: list[OuterRadius] | None = Field(default=None, min_length=2, max_length=2)
+    magnet_height_m: list[Height] | None = Field(default=None, min_length=2, max_length=2)
+    remanence_t: list[Remanence] | None = Field(default=None, min_length=2, max_length=2)
     grade: list[Grade] | None = Field(default=None, min_length=1, max_length=8)
     magnet_type: list[Literal["box", "arc"]] | None = Field(
         default=None, min_length=1, max_length=2

@@ -1,0 +1,77 @@
+"""The API token: state changes need it, reads from loopback do not."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import httpx
+import pytest
+from starlette.requests import HTTPConnection
+from websockets.exceptions import ConnectionClosed
+from websockets.sync.client import connect
+
+from magsea.api.deps import check_token, is_loopback
+from magsea.api.errors import UnauthorizedError
+from magsea.api.server import ServerThread
+
+TOKEN = "s3cret-token"
+POINTS = {"gaps_m": [0.0, 0.001, 0.002, 0.005], "forces_n": [100.0, 80.0, 60.0, 30.0]}
+
+
+@pytest.fixture
+def guarded(make_server: Callable[..., ServerThread]) -> ServerThread:
+    return make_server(api_token=TOKEN)
+
+
+def test_writes_need_the_token(guarded: ServerThread, check_error: Callable) -> None:
+    with httpx.Client(base_url=guarded.url) as c:
+        error = check_error(c.post("/api/magnets", json={"name": "a", **POINTS}), 401)
+        assert error["code"] == "unauthorized" and "Bearer" in error["message"]
+        wrong = {"Authorization": "Bearer nope"}
+        check_error(c.post("/api/magnets", json={"name": "a", **POINTS}, headers=wrong), 401)
+        check_error(c.delete("/api/designs/1"), 401)
+        check_error(c.post("/api/sweeps", json={"grid": {"n_arms": [3]}}), 401)
+        good = {"Authorization": f"Bearer {TOKEN}"}
+        created = c.post("/api/magnets", json={"name": "a", **POINTS}, headers=good)
+        assert created.status_code == 201
+        assert [d["name"] for d in c.get("/api/magnets").json()][-1] == "a"
+
+
+def test_reads_and_pure_computations_stay_open_on_loopback(guarded: ServerThread) -> None:
+    with httpx.Client(base_url=guarded.url) as c:
+        assert c.get("/api/health").status_code == 200
+        assert c.get("/api/magnets").status_code == 200
+        curve = c.post("/api/element/curve", json={"preset": "okken2021-prototype"})
+        assert curve.status_code == 200
+        assert c.post("/api/control/lqr", json={}).status_code == 200
+        physics = {"width_m": 0.012, "length_m": 0.03, "height_m": 0.012, "grade": "N52",
+                   "gaps_m": [0, 0.004, 0.008, 0.016], "meshing": 32}  # fmt: skip
+        assert c.post("/api/magnets/physics", json=physics).status_code == 200
+        assert c.post("/api/magnets/physics", json={**physics, "save": True}).status_code == 401
+
+
+def test_progress_socket_is_open_on_loopback(guarded: ServerThread) -> None:
+    url = f"{guarded.ws_url}/api/sweeps/1/progress"
+    with connect(url) as ws, pytest.raises(ConnectionClosed) as info:
+        ws.recv(timeout=10)
+    assert info.value.rcvd is not None
+    assert info.value.rcvd.code == 4404  # passed the token check; there is no such sweep
+
+
+def _conn(host: str, headers: list[tuple[bytes, bytes]], app: object) -> HTTPConnection:
+    scope = {"type": "http", "method": "GET", "path": "/api/magnets", "headers": headers,
+             "client": (host, 40000), "app": app, "query_string": b""}  # fmt: skip
+    return HTTPConnection(scope)
+
+
+def test_remote_reads_need_the_token(guarded: ServerThread) -> None:
+    app = guarded.app
+    assert is_loopback(_conn("127.0.0.1", [], app)) and is_loopback(_conn("::1", [], app))
+    remote = _conn("192.0.2.7", [], app)
+    assert not is_loopback(remote)
+    with pytest.raises(UnauthorizedError):
+        check_token(remote, changes_state=False, given=None)
+    check_token(remote, changes_state=False, given=TOKEN)
+    check_token(_conn("127.0.0.1", [], app), changes_state=False, given=None)
+    with pytest.raises(UnauthorizedError):
+        check_token(_conn("127.0.0.1", [], app), changes_state=True, given="wrong")

@@ -1,0 +1,145 @@
+"""/api/control and /api/simulations: the SPEC's reference values through the API."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+
+import httpx
+import pytest
+from websockets.exceptions import ConnectionClosed
+from websockets.sync.client import connect
+
+from magsea.api.server import ServerThread
+from magsea.core.actuator import Plant, okken2021_polynomial_spring
+from magsea.core.control import Controller
+from magsea.core.simulate import Scenario, simulate
+
+
+def test_lqr_reproduces_the_reference_gains_and_poles(client: httpx.Client) -> None:
+    low = client.post("/api/control/lqr", json={"stiffness_nm_per_rad": 30}).json()
+    high = client.post("/api/control/lqr", json={"stiffness_nm_per_rad": 300}).json()
+    assert low["n1"] == pytest.approx(8.73682, rel=1e-6)
+    assert high["n1"] == pytest.approx(8.73682, rel=1e-6)
+    assert low["n2"] == pytest.approx(7.3854e-3, rel=1e-4)
+    assert high["n2"] == pytest.approx(3.3238e-3, rel=1e-4)
+    assert low["n_ff"] == pytest.approx(10.0913, rel=1e-5)
+    pole = max(low["poles"], key=lambda p: p["imag"])
+    assert pole["real"] == pytest.approx(-1098.8, abs=0.1)
+    assert pole["imag"] == pytest.approx(1154.3, abs=0.1)
+    assert low["stable"] and low["bandwidth_hz"] > 0
+
+
+def test_schedule_fit_is_close_to_the_thesis(client: httpx.Client) -> None:
+    schedule = client.post("/api/control/schedule", json={"points": 100}).json()
+    assert len(schedule["n2"]) == 100 and schedule["all_stable"]
+    fit = schedule["fit"]
+    # Okken (2021) Eq 15: a = 2.482e-3, b = 3.533e-1, c = 2.826e1; a fresh fit is within 2-3 %.
+    assert fit["a"] == pytest.approx(2.482e-3, rel=0.03)
+    assert fit["b"] == pytest.approx(3.533e-1, rel=0.03)
+    assert fit["c"] == pytest.approx(2.826e1, rel=0.03)
+
+
+def test_control_errors_name_the_field(client: httpx.Client, check_error: Callable) -> None:
+    lqr = lambda body: client.post("/api/control/lqr", json=body)  # noqa: E731
+    check_error(lqr({"stiffness_nm_per_rad": -30}), 422, field="stiffness_nm_per_rad")
+    check_error(lqr({"stiffness_nm_per_rad": 30, "q1": 0}), 422, field="q1")
+    check_error(lqr({"params": {"gear_ratio": 0}}), 422, field="params.gear_ratio")
+    error = check_error(lqr({"stiffness_nm_per_rad": 1e6, "q1": 1e9, "q2": 1e-300,
+                             "r": 1e-9}), 422)  # fmt: skip
+    assert error["code"] == "control_error"
+    response = client.post(
+        "/api/control/schedule", json={"k_min_nm_per_rad": 300, "k_max_nm_per_rad": 30}
+    )
+    check_error(response, 422, field="k_max_nm_per_rad")
+
+
+def test_step_simulation_matches_the_core_and_is_stored(client: httpx.Client) -> None:
+    body = {
+        "plant": {"kind": "nonlinear"},
+        "spring": {"source": "preset", "preset": "okken2021-polynomial"},
+        "controller": {"kind": "lqr", "stiffness_nm_per_rad": 30},
+        "scenario": {"kind": "step", "tau0_nm": 4.5, "tau1_nm": 5.5},
+    }
+    response = client.post("/api/simulations", json=body)
+    assert response.status_code == 201, response.text
+    run = response.json()
+    assert run["status"] == "done" and run["kind"] == "simulation"
+    expected = simulate(
+        Plant.nonlinear(okken2021_polynomial_spring()),
+        Controller(kind="lqr", stiffness_nm_per_rad=30.0),
+        Scenario("step", tau0_nm=4.5, tau1_nm=5.5),
+    )
+    metrics = run["result"]["metrics"]
+    assert metrics["rise_time_s"] == pytest.approx(expected.metrics["rise_time_s"], rel=1e-9)
+    assert metrics["overshoot_pct"] == pytest.approx(expected.metrics["overshoot_pct"], rel=1e-9)
+    series = run["result"]["series"]
+    assert series["torque_nm"][0] == pytest.approx(4.5, abs=1e-9)
+    assert series["torque_nm"][-1] == pytest.approx(5.5, abs=0.01)
+    assert len(series["time_s"]) <= 2000
+    stored = client.get(f"/api/simulations/{run['id']}").json()
+    assert stored["inputs"]["scenario"]["tau1_nm"] == 5.5
+    assert stored["result"]["metrics"] == metrics
+    again = client.post(f"/api/simulations/{run['id']}/repeat")
+    assert again.status_code == 201 and again.json()["id"] != run["id"]
+    assert again.json()["result"]["metrics"] == metrics
+
+
+def test_linear_plant_and_design_spring(client: httpx.Client) -> None:
+    linear = client.post(
+        "/api/simulations",
+        json={"plant": {"kind": "linear", "stiffness_nm_per_rad": 300},
+              "controller": {"kind": "lqr", "stiffness_nm_per_rad": 300}},
+    ).json()  # fmt: skip
+    assert linear["result"]["plant"]["code"] == "linear:300"
+    design = client.post("/api/designs", json={"name": "d", "preset": "okken2021-prototype"}).json()
+    by_design = client.post(
+        "/api/simulations",
+        json={"spring": {"source": "design", "design_id": design["id"]},
+              "scenario": {"kind": "step", "tau0_nm": 0, "tau1_nm": 1}},
+    )  # fmt: skip
+    assert by_design.status_code == 201, by_design.text
+    assert by_design.json()["result"]["plant"]["kind"] == "nonlinear"
+
+
+def test_long_simulation_is_a_job_with_progress(server: ServerThread, client: httpx.Client) -> None:
+    body = {"scenario": {"kind": "tracking", "duration_s": 1.0}, "background": True}
+    response = client.post("/api/simulations", json=body)
+    assert response.status_code == 202, response.text
+    run_id = response.json()["id"]
+    statuses = []
+    with connect(f"{server.ws_url}/api/simulations/{run_id}/progress") as ws:
+        try:
+            while True:
+                statuses.append(json.loads(ws.recv(timeout=120))["status"])
+        except ConnectionClosed:
+            pass
+    assert statuses[-1] == "done"
+    deadline = time.monotonic() + 30
+    while (run := client.get(f"/api/simulations/{run_id}").json())["status"] != "done":
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    assert run["result"]["metrics"]["bandwidth_hz"] is not None
+    assert run["result"]["scenario"]["kind"] == "tracking"
+
+
+def test_simulation_errors(make_server: Callable[..., ServerThread], check_error: Callable) -> None:
+    server = make_server(max_simulation_steps=1000)
+    with httpx.Client(base_url=server.url, timeout=120) as c:
+        post = lambda body: c.post("/api/simulations", json=body)  # noqa: E731
+        check_error(post({"plant": {"kind": "linear"}}), 422, field="plant.stiffness_nm_per_rad")
+        check_error(post({"controller": {"kind": "lqr"}}), 422,
+                    field="controller.stiffness_nm_per_rad")  # fmt: skip
+        check_error(post({"scenario": {"kind": "step", "tau0_nm": 1, "tau1_nm": 1}}), 422,
+                    field="scenario.tau1_nm")  # fmt: skip
+        error = check_error(post({"scenario": {"kind": "tracking"}}), 422,
+                            field="scenario.duration_s")  # fmt: skip
+        assert "1000" in error["message"]
+        falling = {"source": "points", "deflection_rad": [0, 0.1, 0.2, 0.3],
+                   "torque_nm": [0, -1, 2, 3]}  # fmt: skip
+        check_error(post({"spring": falling}), 422, field="spring.torque_nm")
+        check_error(post({"spring": {"source": "polynomial"}}), 422, field="spring.coefficients")
+        check_error(post({"spring": {"source": "design", "design_id": 77}}), 404)
+        check_error(c.get("/api/simulations/77"), 404)
+        assert c.get("/api/simulations").json() == []
