@@ -104,14 +104,15 @@ def test_step_size_from_the_fastest_pole(poly_spring):
     plant = Plant.linear(300.0)
     ctrl = parse_controller("lqr:300")
     dt = choose_step(plant, ctrl, Scenario())
-    fastest = np.max(np.abs(linear_closed_loop(plant, ctrl).poles()))
+    fastest = np.max(np.abs(linear_closed_loop(plant, ctrl).poles()))  # a complex pair
     assert_allclose(dt * fastest, 0.05, rtol=1e-9)
     assert choose_step(plant, ctrl, parse_scenario("tracking:0")) <= 1 / (50 * 1000.0)
-    # the low-stiffness gains on the stiff end of the spring have a fast real pole
-    nl = Plant.nonlinear(poly_spring)
-    assert choose_step(nl, parse_controller("lqr:30"), Scenario()) < choose_step(
-        nl, parse_controller("lqr:300"), Scenario()
-    )
+    # the low-stiffness gains on a stiff plant give a fast real pole: |lambda| dt = 0.25
+    stiff = Plant.linear(300.0)
+    poles = linear_closed_loop(stiff, parse_controller("lqr:30")).poles()
+    assert np.all(poles.imag == 0)
+    dt_real = choose_step(stiff, parse_controller("lqr:30"), Scenario())
+    assert_allclose(dt_real * np.max(np.abs(poles)), 0.25, rtol=1e-9)
 
 
 def test_discrete_controller_holds_the_current_and_converges_to_continuous(poly_spring):

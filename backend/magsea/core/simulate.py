@@ -71,7 +71,8 @@ SERIES = (
     "motor_speed_rad_per_s",
 )
 MAX_STEPS = 200_000_000
-ACCURACY = 0.05  # |lambda_max| * dt
+ACCURACY = 0.05  # |lambda| * dt for oscillatory closed-loop poles
+REAL_POLE_ACCURACY = 0.25  # |lambda| * dt for real (non-oscillating, fast-decaying) poles
 
 
 # --------------------------------------------------------------------------- scenarios
@@ -616,11 +617,13 @@ def _gains_at(setup: _Setup, plant: Plant, k: NDArray[np.float64]) -> tuple[Any,
 
 
 def choose_step(plant: Plant, controller: Controller, scenario: Scenario) -> float:
-    """Step size in s: ``|lambda_max| dt = 0.05`` over the spring's stiffness range.
+    """Step size in s from the closed-loop poles over the spring's stiffness range.
 
-    ``lambda_max`` is the fastest pole of the linearised closed loop at the stiffnesses
-    the plant can present (its modelled range); a sweep also keeps ``dt <= 1/(50 f1)``
-    and a discrete controller gets an integer number of steps per sample.
+    For every pole ``lambda`` of the linearised closed loop at the stiffnesses the plant
+    can present (its modelled range): ``|lambda| dt <= 0.05`` for an oscillatory pole,
+    ``<= 0.25`` for a real one (a fast, barely excited decay that fourth-order
+    Runge-Kutta resolves well there). A sweep also keeps ``dt <= 1/(50 f1)`` and a
+    discrete controller gets an integer number of steps per sample.
 
     Examples
     --------
@@ -639,11 +642,17 @@ def choose_step(plant: Plant, controller: Controller, scenario: Scenario) -> flo
         ks = np.asarray(plant.spring.stiffness_nm_per_rad(defl))
         k_est = np.asarray(setup.model.stiffness_nm_per_rad(defl))
     n1, n2 = _gains_at(setup, plant, k_est)
-    fastest = 0.0
+    dt = math.inf
     for kp, a, b in zip(ks, np.atleast_1d(n1), np.atleast_1d(n2), strict=True):
         poles = closed_loop(float(max(kp, 1e-9)), float(a), float(b), 0.0, plant.params).poles()
-        fastest = max(fastest, float(np.max(np.abs(poles))))
-    dt = ACCURACY / fastest
+        for pole in np.atleast_1d(poles):
+            size = abs(complex(pole))
+            if size == 0:
+                continue
+            oscillatory = abs(complex(pole).imag) > 1e-9 * size
+            dt = min(dt, (ACCURACY if oscillatory else REAL_POLE_ACCURACY) / size)
+    if not math.isfinite(dt):
+        dt = 1e-5
     if scenario.kind != "step":
         dt = min(dt, 1.0 / (50.0 * scenario.f1_hz))
     if controller.sample_rate_hz is not None:
@@ -880,7 +889,7 @@ def simulate(
     )
 
 
-IMPEDANCE_FREQUENCIES_HZ = (1.0, 10.0, 100.0)
+IMPEDANCE_FREQUENCIES_HZ = (2.0, 10.0, 100.0)
 
 
 def _metrics(
