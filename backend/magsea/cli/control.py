@@ -1,0 +1,323 @@
+"""``magsea lqr``, ``magsea schedule``, ``magsea simulate`` and ``magsea paper``."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from magsea.core.actuator import ActuatorParams, Spring, okken2021_polynomial_spring, spline_spring
+from magsea.core.control import (
+    DEFAULT_Q1,
+    DEFAULT_Q2,
+    DEFAULT_R,
+    gain_schedule,
+    lqr,
+    parse_controller,
+)
+from magsea.core.paper import PaperConfig, prototype_spring, run_paper
+from magsea.core.simulate import parse_plant, parse_scenario, simulate
+from magsea.errors import DataError, InputError, input_error
+
+
+def _weights(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--q1", type=float, default=DEFAULT_Q1, help=f"torque-error weight ({DEFAULT_Q1:g})"
+    )
+    p.add_argument(
+        "--q2", type=float, default=DEFAULT_Q2, help=f"torque-rate weight ({DEFAULT_Q2:g})"
+    )
+    p.add_argument("--r", type=float, default=DEFAULT_R, help=f"current weight ({DEFAULT_R:g})")
+    p.add_argument(
+        "--param", action="append", default=[], metavar="NAME=VALUE",
+        help="override an actuator parameter, e.g. motor_inertia_kg_m2=5e-7",
+    )  # fmt: skip
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the control sub-commands."""
+    p = sub.add_parser("lqr", help="LQR torque controller at one stiffness")
+    p.add_argument("--stiffness", type=float, default=30.0, help="plant stiffness in Nm/rad")
+    _weights(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_lqr)
+
+    p = sub.add_parser("schedule", help="LQR gains over a stiffness range and the N2 fit")
+    p.add_argument("--k-min", type=float, default=30.0, help="Nm/rad (default 30)")
+    p.add_argument("--k-max", type=float, default=300.0, help="Nm/rad (default 300)")
+    p.add_argument("--points", type=int, default=271)
+    _weights(p)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_schedule)
+
+    p = sub.add_parser("simulate", help="simulate a plant + controller in a scenario")
+    p.add_argument("--plant", default="nonlinear", help="nonlinear | linear:K (Nm/rad)")
+    p.add_argument(
+        "--controller", default="scheduled",
+        help="lqr:K | scheduled[:fraction|table|exact]",
+    )  # fmt: skip
+    p.add_argument(
+        "--scenario", default="step:0:1",
+        help="step:TAU0:TAU1 | tracking:OFFSET | transparency:SETPOINT (Nm)",
+    )  # fmt: skip
+    p.add_argument(
+        "--spring", default="element",
+        help="spring of the non-linear plant: element (prototype model), polynomial "
+        "(Okken (2021) degree-11 fit) or a CSV file of deflection_rad,torque_nm points",
+    )  # fmt: skip
+    p.add_argument("--duration", type=float, help="simulated time in s")
+    p.add_argument("--f0", type=float, default=1.0, help="sweep start in Hz")
+    p.add_argument("--f1", type=float, default=1000.0, help="sweep end in Hz")
+    p.add_argument("--sweep", choices=("log", "linear"), default="log")
+    p.add_argument("--amplitude", type=float, default=1.0, help="tracking amplitude in Nm")
+    p.add_argument("--load-velocity", type=float, default=0.1, help="transparency, rad/s")
+    p.add_argument("--sample-rate", type=float, help="discrete controller loop rate in Hz")
+    p.add_argument("--current-limit", type=float, help="current limit in A")
+    p.add_argument("--dt", type=float, help="integrator step in s (default from the poles)")
+    p.add_argument("--record-rate", type=float, help="recording rate in Hz")
+    _weights(p)
+    p.add_argument("--out", metavar="FILE", help="write the full-resolution series (CSV)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("paper", help="reproduce the simulation study of Okken (2021)")
+    p.add_argument("--out", metavar="DIR", help="write Plotly HTML figures and paper.json")
+    p.add_argument("--sweep-duration", type=float, default=100.0, help="s (default 100)")
+    p.add_argument("--spring", default="element", help="element | polynomial | CSV file")
+    p.add_argument("--workers", type=int, help="threads (default: CPU count)")
+    p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    p.set_defaults(func=cmd_paper)
+
+
+def _params(items: list[str]) -> ActuatorParams:
+    values: dict[str, Any] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep:
+            raise input_error("param", "be NAME=VALUE", item)
+        try:
+            values[name.strip()] = float(text)
+        except ValueError:
+            raise input_error(name.strip(), "be a number", text) from None
+    return ActuatorParams.from_dict(values)
+
+
+def _spring(text: str) -> Spring:
+    if text == "element":
+        return prototype_spring()
+    if text == "polynomial":
+        return okken2021_polynomial_spring()
+    path = Path(text)
+    if not path.is_file():
+        raise input_error("spring", "be element, polynomial or an existing CSV file", text)
+    rows = list(csv.reader(path.read_text().splitlines()))
+    data = []
+    for i, row in enumerate(rows, start=1):
+        if not row or row[0].strip().startswith("#"):
+            continue
+        try:
+            data.append((float(row[0]), float(row[1])))
+        except (ValueError, IndexError):
+            if i == 1:  # header
+                continue
+            raise DataError(
+                f"Row {i} of {path.name} must hold deflection_rad,torque_nm numbers; "
+                f"instead received {','.join(row)!r}.",
+                field="spring",
+                value=row,
+            ) from None
+    arr = np.array(data, dtype=float).reshape(-1, 2)
+    return spline_spring(arr[:, 0], arr[:, 1], label=path.name)
+
+
+def _print_json(obj: Any) -> None:
+    json.dump(obj, sys.stdout, allow_nan=False)
+    sys.stdout.write("\n")
+
+
+def _fmt(value: Any, digits: int = 4) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def cmd_lqr(args: argparse.Namespace) -> int:
+    """Print the LQR design at one stiffness."""
+    res = lqr(args.stiffness, _params(args.param), args.q1, args.q2, args.r)
+    d = res.to_dict()
+    if args.json:
+        _print_json(d)
+        return 0
+    weights = f"Q1={res.q1:g}, Q2={res.q2:g}, R={res.r:g}"
+    print(f"LQR at k = {res.stiffness_nm_per_rad:g} Nm/rad ({weights})")
+    print(f"  N1   = {res.n1:.6g} A/Nm")
+    print(f"  N2   = {res.n2:.6g} A s/Nm")
+    print(f"  N_FF = {res.n_ff:.6g} A/Nm")
+    poles = ", ".join(f"{p.real:.1f}{p.imag:+.1f}j" for p in res.poles)
+    wn = res.natural_frequency_rad_per_s
+    print(f"  poles: {poles} rad/s (damping {res.damping_ratio:.3f}, wn {wn:.1f} rad/s)")
+    st = res.step
+    print(
+        f"  1 Nm step: rise {_fmt(st.get('rise_time_s'))} s, settling (5 %) "
+        f"{_fmt(st.get('settling_time_s'))} s, overshoot {_fmt(st.get('overshoot_pct'))} %, "
+        f"peak current {_fmt(st.get('peak_current_a'))} A"
+    )
+    bw, ph = _fmt(res.bandwidth_hz), _fmt(res.phase_at_bandwidth_deg)
+    print(f"  -3 dB bandwidth {bw} Hz, phase there {ph} deg")
+    return 0
+
+
+def cmd_schedule(args: argparse.Namespace) -> int:
+    """Print the gain schedule over a stiffness range."""
+    s = gain_schedule(
+        args.k_min, args.k_max, points=args.points, params=_params(args.param),
+        q1=args.q1, q2=args.q2, r=args.r,
+    )  # fmt: skip
+    d = s.to_dict()
+    if args.json:
+        _print_json(d)
+        return 0
+    f = s.fit
+    print(f"Gain schedule over {args.k_min:g}..{args.k_max:g} Nm/rad ({args.points} points)")
+    print(f"  N1 = {s.n1_constant:.6g} A/Nm (relative variation {d['n1_relative_variation']:.2g})")
+    err = 100 * f.max_rel_error
+    print(f"  N2 = ({f.a:.6g} k + {f.b:.6g}) / (k + {f.c:.6g}); max relative error {err:.3f} %")
+    print(f"  every scheduled loop stable: {d['all_stable']} ({d['stable']})")
+    step = max(1, len(s.stiffness_nm_per_rad) // 10)
+    print("  k [Nm/rad]   N2 (LQR)     N2 (fit)")
+    for k, n2, fit in zip(
+        s.stiffness_nm_per_rad[::step], s.n2[::step], d["fraction_n2"][::step], strict=True
+    ):
+        print(f"  {k:9.1f}   {n2:.6g}   {fit:.6g}")
+    return 0
+
+
+def _write_series(path: Path, series: dict[str, np.ndarray]) -> None:
+    names = list(series)
+    data = np.column_stack([series[n] for n in names])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as fh:
+        fh.write(",".join(names) + "\n")
+        np.savetxt(fh, data, delimiter=",", fmt="%.10g")
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """Simulate one plant + controller + scenario."""
+    params = _params(args.param)
+    spring = _spring(args.spring) if args.plant.strip().lower().startswith("non") else None
+    plant = parse_plant(args.plant, spring, params)
+    ctrl = parse_controller(
+        args.controller, q1=args.q1, q2=args.q2, r=args.r,
+        sample_rate_hz=args.sample_rate, current_limit_a=args.current_limit,
+    )  # fmt: skip
+    opts: dict[str, Any] = {"duration_s": args.duration}
+    if not args.scenario.strip().lower().startswith("step"):
+        opts.update(
+            f0_hz=args.f0, f1_hz=args.f1, sweep=args.sweep, amplitude_nm=args.amplitude,
+            load_velocity_amplitude_rad_per_s=args.load_velocity,
+        )  # fmt: skip
+    scenario = parse_scenario(args.scenario, **opts)
+    res = simulate(plant, ctrl, scenario, dt_s=args.dt, record_rate_hz=args.record_rate, warn=False)
+    if args.out:
+        _write_series(Path(args.out), res.series)
+    if args.json:
+        d = res.to_dict(include_series=False)
+        if args.out:
+            d["series_file"] = str(args.out)
+        _print_json(d)
+        return 0
+    print(f"{plant.label}, {ctrl.label}, {scenario.code} ({res.steps} steps of {res.dt_s:.3g} s, "
+          f"{res.compute_time_s:.3g} s compute)")  # fmt: skip
+    for key, value in res.metrics.items():
+        print(f"  {key}: {_fmt(value, 6) if not isinstance(value, list) else value}")
+    for note in res.warnings:
+        print(f"  note: {note}")
+    if args.out:
+        print(f"  series written to {args.out}")
+    return 0
+
+
+def _paper_text(d: dict[str, Any]) -> str:
+    lines = [f"Okken (2021) simulation study: spring {d['spring']['label']}"]
+    header = f"{'scenario':12} {'case':12} {'plant':11} {'controller':11}"
+    for scenario in ("steps", "tracking", "transparency"):
+        rows = [r for r in d["table"] if r["scenario"] == scenario]
+        if not rows:
+            continue
+        keys = [k for k in rows[0] if k not in ("scenario", "case", "plant", "controller")]
+        lines.append("")
+        lines.append(header + "".join(f" {k:>22}" for k in keys))
+        for r in rows:
+            lines.append(
+                f"{r['scenario']:12} {r['case']:12} {r['plant']:11} {r['controller']:11}"
+                + "".join(f" {_fmt(r[k]):>22}" for k in keys)
+            )
+    c = d["comparisons"]
+    ph = c["phase_at_bandwidth_deg"]
+    lines += [
+        "",
+        "Comparisons (percent differences, as discussed in Okken (2021) §V):",
+        "  settling 4.5->5.5 Nm, gain-scheduled vs low-stiffness LQR:  "
+        f"{_fmt(c['settling_scheduled_vs_low_pct'])} %",
+        "  settling 4.5->5.5 Nm, gain-scheduled vs high-stiffness LQR: "
+        f"{_fmt(c['settling_scheduled_vs_high_pct'])} %",
+        "  settling gain-scheduled, 9->10 vs 0->1 Nm:                   "
+        f"{_fmt(c['settling_high_vs_low_region_pct'])} %",
+        f"  -3 dB bandwidth, non-linear + gain scheduling at 9 Nm vs linear low plant: "
+        f"{_fmt(c['bandwidth_nonlinear_scheduled_9nm_vs_linear_low_pct'])} %",
+        f"  phase at -3 dB: linear low {_fmt(ph['linear_low'])} deg, non-linear 9 Nm "
+        f"{_fmt(ph['nonlinear_scheduled_9nm'])} deg, linear high {_fmt(ph['linear_high'])} deg",
+        f"Compute time {d['compute_time_s']:.1f} s",
+    ]
+    for w in d["warnings"]:
+        lines.append(f"note: {w}")
+    return "\n".join(lines)
+
+
+def cmd_paper(args: argparse.Namespace) -> int:
+    """Run the thesis' simulation study."""
+    if args.workers is not None and not 1 <= args.workers <= 64:
+        raise input_error("workers", "be in 1..64", args.workers)
+    if not (math.isfinite(args.sweep_duration) and args.sweep_duration > 0):
+        raise InputError(
+            f"Input sweep_duration must be larger than 0; instead received {args.sweep_duration}."
+        )
+    cfg = PaperConfig(sweep_duration_s=args.sweep_duration, workers=args.workers)
+    res = run_paper(cfg, spring=_spring(args.spring))
+    d = res.to_dict()
+    if args.out:
+        from magsea.reports import write_paper_figures
+
+        out = Path(args.out)
+        written = write_paper_figures(d, out)
+        (out / "paper.json").write_text(json.dumps(d, allow_nan=False))
+        d["figures"] = [str(p) for p in written]
+    if args.json:
+        _print_json(
+            {
+                "config": d["config"],
+                "spring": d["spring"],
+                "comparisons": d["comparisons"],
+                "table": d["table"],
+                "schedule_fit": d["schedule"]["fit"],
+                "lqr": {
+                    k: {f: v[f] for f in ("n1", "n2", "n_ff", "poles")} for k, v in d["lqr"].items()
+                },
+                "warnings": d["warnings"],
+                "compute_time_s": d["compute_time_s"],
+                "figures": d.get("figures", []),
+            }
+        )
+        return 0
+    print(_paper_text(d))
+    if args.out:
+        print(f"figures written to {args.out}")
+    return 0
