@@ -120,7 +120,7 @@ function markControl(control, message) {
 }
 
 export function showError(err, root = document) {
-  const message = err instanceof Error ? err.message : String(err);
+  const message = err && typeof err.message === "string" ? err.message : String(err);
   const control = err && err.field ? findControl(root, err.field) : null;
   if (control) {
     markControl(control, message);

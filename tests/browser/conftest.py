@@ -106,6 +106,10 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         "MAGSEA_DATA_DIR": str(root),
         "MAGSEA_DATABASE_URL": f"sqlite:///{database}",
         "MAGSEA_EMULATOR": "true",
+        # Button readings after 10 x 5 ms instead of 10 x 100 ms; reproducible noise.
+        "MAGSEA_EMULATOR_MODE": "button",
+        "MAGSEA_EMULATOR_TIME_SCALE": "0.05",
+        "MAGSEA_EMULATOR_SEED": "7",
         "MAGSEA_HOST": "127.0.0.1",
         "MAGSEA_PORT": str(port),
         "PYTHONUNBUFFERED": "1",

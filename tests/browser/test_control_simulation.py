@@ -1,0 +1,69 @@
+"""Control and Simulation pages in a real browser: gains, fit, poles, steps, grid, Bode."""
+
+from __future__ import annotations
+
+import pytest
+
+pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
+
+
+def test_control_gains_fraction_fit_poles_and_steps(page, ui, console) -> None:
+    console.allow(r"status of 422")
+    page.goto("/control.html")
+    page.wait_for_selector("#control-status:text('28 grid points')")
+    low = page.locator('#gains-table tr[data-k="30"] td')
+    high = page.locator('#gains-table tr[data-k="300"] td')
+    # SPEC reference values: N1 = 8.73682, N2(30) = 7.3854e-3, N2(300) = 3.3238e-3.
+    assert low.nth(1).inner_text() == "8.73682"
+    assert low.nth(2).inner_text() == "0.0073854"
+    assert high.nth(2).inner_text() == "0.0033238"
+    assert "-1099 + 1154j" in low.nth(4).inner_text()
+    # Eq 15 fraction fit within a few percent of Okken (2021): a = 2.482e-3, c = 28.26.
+    assert float(page.inner_text("#fit-a")) == pytest.approx(2.482e-3, rel=0.03)
+    assert float(page.inner_text("#fit-c")) == pytest.approx(28.26, rel=0.05)
+    assert page.inner_text("#all-stable") == "yes"
+    assert ui.plot_points(page, "gains-plot") == [28, 28, 28]
+    assert ui.plot_points(page, "poles-plot") == [28, 28]
+    # Six step responses: two linear plants times three controllers.
+    page.wait_for_selector("#step-note:text('1 Nm step')")
+    assert len(ui.plot_points(page, "step-plot")) == 6
+    final = page.evaluate("document.getElementById('step-plot').data.map((t) => t.y[t.y.length - 1])")
+    assert final == pytest.approx([1.0] * 6, abs=0.02)
+    ui.screenshot(page, "control-1280")
+    # A bad weight: the API's words next to the R field.
+    page.fill('[data-field="r"]', "0")
+    page.click("#compute")
+    error = page.locator('[data-field="r"] ~ .field-error')
+    error.wait_for()
+    assert error.inner_text() == (
+        "Input r must be greater than or equal to 0.000000001; instead received 0."
+    )
+    assert page.get_attribute('[data-field="r"]', "aria-invalid") == "true"
+
+
+def test_simulation_grid_traces_bode_and_metrics(page, ui) -> None:
+    page.goto("/simulation.html")
+    page.click("#run")
+    page.wait_for_selector("#sim-status:text('9 simulations done')")
+    assert len(ui.plot_points(page, "torque-plot")) == 9
+    assert len(ui.plot_points(page, "current-plot")) == 9
+    assert page.locator("#metrics-table tbody tr").count() == 9
+    overshoot = page.locator('#metrics-table td[data-metric="overshoot_pct"]')
+    assert overshoot.count() == 9
+    # The linear plant at 30 Nm/rad with the LQR tuned for it overshoots about 5 %.
+    first = page.locator("#metrics-table tbody tr").first
+    assert "linear k=30 · LQR k=30" in first.inner_text()
+    assert float(first.locator('td[data-metric="overshoot_pct"]').inner_text()) == pytest.approx(
+        5.0, abs=0.5
+    )
+    # Torque tracking over the 3 x 3 grid: Bode magnitude and phase for each cell.
+    page.select_option("#scenario", "tracking")
+    page.fill('[data-field="scenario.duration_s"]', "2")
+    page.click("#run")
+    page.wait_for_selector("#sim-status:text('running')")
+    page.wait_for_selector("#sim-status:text('9 simulations done')", timeout=90_000)
+    assert len(ui.plot_points(page, "bode-mag")) == 9
+    assert len(ui.plot_points(page, "bode-phase")) == 9
+    bandwidths = page.locator('#metrics-table td[data-metric="bandwidth_hz"]').all_inner_texts()
+    assert len(bandwidths) == 9 and all(float(b) > 50 for b in bandwidths)
+    ui.screenshot(page, "simulation-1280")

@@ -1,0 +1,93 @@
+"""Sweeps page in a real browser: progress to 100 %, result plots, open a design, cancel."""
+
+from __future__ import annotations
+
+import pytest
+
+pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
+
+
+def _set_range(page, axis: str, start: str, stop: str, num: str) -> None:
+    for part, value in (("start", start), ("stop", stop), ("num", num)):
+        page.fill(f'[data-range="{axis}"][data-part="{part}"]', value)
+
+
+def _click_point(page, plot_id: str, curve: int, index: int) -> None:
+    """A real mouse click on one marker of a Plotly scatter."""
+    box = page.locator(f"#{plot_id}").bounding_box()
+    x, y = page.evaluate(
+        """([id, c, i]) => {
+            const gd = document.getElementById(id);
+            const xa = gd._fullLayout.xaxis, ya = gd._fullLayout.yaxis, t = gd.data[c];
+            return [xa._offset + xa.l2p(t.x[i]), ya._offset + ya.l2p(t.y[i])];
+        }""",
+        [plot_id, curve, index],
+    )
+    page.mouse.move(box["x"] + x, box["y"] + y)
+    page.mouse.click(box["x"] + x, box["y"] + y)
+
+
+def test_sweep_progress_results_and_open_design(page, ui, server) -> None:
+    page.goto("/sweeps.html")
+    page.fill("input[name=n_arms]", "2, 3, 4")
+    _set_range(page, "free_travel_rad", "6", "14", "5")
+    _set_range(page, "outer_radius_m", "50", "70", "3")
+    page.wait_for_selector("#design-count:text('45 designs')")
+    page.click("#start")
+    page.wait_for_selector("#progress-text:text('done: 100 %')")
+    assert page.locator("#progress").get_attribute("value") == "100"
+    page.wait_for_selector("#result-summary:text('45 designs')")
+    sweep_id = int(page.inner_text("#result-summary").split("#")[1].split(":")[0])
+    stored = server.api("GET", f"/api/sweeps/{sweep_id}?limit=1000")
+    assert stored["status"] == "done" and stored["n_rows"] == 45
+    passed = sum(r["all_passed"] for r in stored["rows"])
+    failing = sum(r["feasible"] and not r["all_passed"] for r in stored["rows"])
+    # Scatter of two metrics coloured by a third; the legend counts each group.
+    ui.wait_traces(page, "sweep-plot")
+    counts = ui.plot_points(page, "sweep-plot")
+    assert counts[:2] == [passed, failing]
+    assert f"meets every requirement ({passed})" in ui.trace_names(page, "sweep-plot")[0]
+    # Infeasible designs (N=4 at 14 deg leaves no room for the magnets) are listed.
+    infeasible = sum(not r["feasible"] for r in stored["rows"])
+    assert page.locator("#infeasible-table tbody tr").count() == min(infeasible, 50)
+    # Two design parameters as axes show every design, infeasible ones as crosses.
+    page.select_option("#metric-x", "free_travel_rad")
+    page.select_option("#metric-y", "outer_radius_m")
+    assert sum(ui.plot_points(page, "sweep-plot")) == 45
+    page.select_option("#view", "heatmap")
+    ui.wait_traces(page, "sweep-plot")
+    assert page.evaluate("document.getElementById('sweep-plot').data[0].type") == "heatmap"
+    ui.screenshot(page, "sweeps-1280")
+    # Back to the metrics scatter; a click on a passing design opens it on the Design page.
+    page.select_option("#view", "scatter")
+    page.select_option("#metric-x", "min_stiffness_nm_per_rad")
+    page.select_option("#metric-y", "torque_range_nm")
+    ui.wait_traces(page, "sweep-plot")
+    with page.expect_navigation():
+        _click_point(page, "sweep-plot", 0, 0)
+    assert "/design.html?sweep=" in page.url
+    page.wait_for_selector("#curve-status:text('401 points')")
+    index = int(page.url.split("row=")[1])
+    row = next(r for r in stored["rows"] if r["index"] == index)
+    assert page.input_value("input[name=n_arms]") == str(row["n_arms"])
+    # The Design page evaluates the same design: its torque range matches the sweep's.
+    cell = page.locator('#requirements-table tr[data-requirement="torque_range_nm"] td').nth(1)
+    assert float(cell.inner_text()) == pytest.approx(row["torque_range_nm"], rel=0.01)
+    assert page.locator("#requirements-table tbody tr.fail").count() == 0
+
+
+def test_sweep_cancel(page, server) -> None:
+    page.goto("/sweeps.html")
+    # Magpylib curves for 40 magnet sizes: long enough to cancel while it runs.
+    page.select_option("#force-model", "physics")
+    page.fill("input[name=n_arms]", "3")
+    _set_range(page, "free_travel_rad", "10", "10", "1")
+    _set_range(page, "outer_radius_m", "40", "79", "40")
+    page.wait_for_selector("#design-count:text('40 designs')")
+    page.click("#start")
+    page.wait_for_selector("#cancel:not([disabled])")
+    page.click("#cancel")
+    page.wait_for_selector("#progress-text:text('cancelled')")
+    sweeps = server.api("GET", "/api/sweeps")
+    assert sweeps[0]["status"] == "cancelled"
+    assert page.locator("#start").is_enabled()
