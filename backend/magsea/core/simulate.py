@@ -266,9 +266,11 @@ def parse_plant(
     head, _, tail = str(text).strip().lower().partition(":")
     if head == "linear":
         try:
-            return Plant.linear(float(tail), params)
+            k = float(tail)
         except ValueError:
-            pass
+            k = None
+        if k is not None:
+            return Plant.linear(k, params)
     elif head in ("nonlinear", "non-linear") and not tail:
         if spring is None:
             raise input_error("spring", "be given for the non-linear plant", None, cls=ControlError)
