@@ -308,8 +308,12 @@ function renderSession() {
   $("redo").disabled = s.points.length === 0 || state.busy;
   const traces = [];
   if (state.model) traces.push(line(state.model.deflection_deg, state.model.torque_nm, state.model.label, { color: COLORS[7], dash: "dash" }));
-  const loading = s.points.filter((p) => p.sweep !== "return");
+  const loading = s.points.filter((p) => p.sweep !== "unloading");
+  const unloading = s.points.filter((p) => p.sweep === "unloading");
   traces.push(points(loading.map((p) => p.deflection_deg), loading.map((p) => p.torque_nm), "captured points", { color: COLORS[0], size: 9 }));
+  if (unloading.length) {
+    traces.push(points(unloading.map((p) => p.deflection_deg), unloading.map((p) => p.torque_nm), "captured, unloading", { color: COLORS[1], size: 9, symbol: "diamond" }));
+  }
   draw("session-plot", traces, baseLayout({ x: "deflection δ [deg]", y: "torque τ [Nm]" }));
 }
 

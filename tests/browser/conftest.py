@@ -95,12 +95,7 @@ class Server:
         return json.loads(text) if text else None
 
 
-@pytest.fixture(scope="session")
-def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    """Start the app on a free loopback port with a temporary SQLite file and the emulator."""
-    root = tmp_path_factory.mktemp("browser-app")
-    database = root / "magsea.sqlite"
-    port = _free_port()
+def _app_env(root: Path, database: Path, port: int) -> dict[str, str]:
     env = {
         **os.environ,
         "MAGSEA_DATA_DIR": str(root),
@@ -115,38 +110,75 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         "PYTHONUNBUFFERED": "1",
     }
     env.pop("MAGSEA_API_TOKEN", None)
-    log = root / "server.log"
-    with log.open("wb") as out:
-        proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "uvicorn",
-                "--factory",
-                "magsea.api.app:create_app",
-                "--host",
-                "127.0.0.1",
-                "--port",
-                str(port),
-                "--log-level",
-                "warning",
-            ],
-            cwd=root,
-            env=env,
-            stdout=out,
-            stderr=subprocess.STDOUT,
-        )
-    url = f"http://127.0.0.1:{port}"
-    try:
-        _wait_for(url + "/api/health", proc, log)
-        yield Server(url=url, database=database)
-    finally:
-        proc.terminate()
+    return env
+
+
+class AppProcess:
+    """The app in a uvicorn subprocess; can be stopped and started again on its port."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.database = root / "magsea.sqlite"
+        self.port = _free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.log = root / "server.log"
+        self.proc: subprocess.Popen[bytes] | None = None
+
+    def start(self) -> None:
+        with self.log.open("ab") as out:
+            self.proc = subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "uvicorn",
+                    "--factory",
+                    "magsea.api.app:create_app",
+                    "--host",
+                    "127.0.0.1",
+                    "--port",
+                    str(self.port),
+                    "--log-level",
+                    "warning",
+                ],
+                cwd=self.root,
+                env=_app_env(self.root, self.database, self.port),
+                stdout=out,
+                stderr=subprocess.STDOUT,
+            )
+        _wait_for(self.url + "/api/health", self.proc, self.log)
+
+    def stop(self) -> None:
+        if self.proc is None:
+            return
+        self.proc.terminate()
         try:
-            proc.wait(timeout=15)
+            self.proc.wait(timeout=15)
         except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5)
+            self.proc.kill()
+            self.proc.wait(timeout=5)
+        self.proc = None
+
+
+@pytest.fixture(scope="session")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    """Start the app on a free loopback port with a temporary SQLite file and the emulator."""
+    app = AppProcess(tmp_path_factory.mktemp("browser-app"))
+    app.start()
+    try:
+        yield Server(url=app.url, database=app.database)
+    finally:
+        app.stop()
+
+
+@pytest.fixture
+def restartable_app(tmp_path: Path) -> Iterator[AppProcess]:
+    """A second app of the test's own, to stop and start again (websocket reconnects)."""
+    app = AppProcess(tmp_path)
+    app.start()
+    try:
+        yield app
+    finally:
+        app.stop()
 
 
 @pytest.fixture(scope="session")

@@ -27,7 +27,9 @@ def test_control_gains_fraction_fit_poles_and_steps(page, ui, console) -> None:
     # Six step responses: two linear plants times three controllers.
     page.wait_for_selector("#step-note:text('1 Nm step')")
     assert len(ui.plot_points(page, "step-plot")) == 6
-    final = page.evaluate("document.getElementById('step-plot').data.map((t) => t.y[t.y.length - 1])")
+    final = page.evaluate(
+        "document.getElementById('step-plot').data.map((t) => t.y[t.y.length - 1])"
+    )
     assert final == pytest.approx([1.0] * 6, abs=0.02)
     ui.screenshot(page, "control-1280")
     # A bad weight: the API's words next to the R field.

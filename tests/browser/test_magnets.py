@@ -45,6 +45,7 @@ def test_datasets_upload_with_row_errors_and_physics(page, ui, server, console) 
     contact = float(page.locator("#physics-readouts .readout .value").first.inner_text())
     assert 150 < contact < 260  # SPEC: about 204 N at contact
     names = ui.trace_names(page, "force-plot")
-    assert any(n.startswith("Magpylib") for n in names)
-    assert ui.plot_points(page, "force-plot")[names.index(next(n for n in names if n.startswith("Magpylib")))] == 26
+    magpylib = [i for i, n in enumerate(names) if n.startswith("Magpylib")]
+    assert len(magpylib) == 1
+    assert ui.plot_points(page, "force-plot")[magpylib[0]] == 26
     ui.screenshot(page, "magnets-1280")
