@@ -391,20 +391,22 @@ def calibrate(runs: Sequence[CalibrationRun]) -> CalibrationResult:
 
 
 def median3(values: Sequence[float] | np.ndarray) -> np.ndarray:
-    """Median-of-3 spike filter; the first and last samples are kept as they are.
+    """Median-of-3 spike filter; each end uses the median of its first (last) three samples.
 
     Returns a new array; the input is not changed.
 
     Examples
     --------
-    >>> median3([0.0, 0.0, 9.0, 0.0, 1.0]).tolist()
-    [0.0, 0.0, 0.0, 1.0, 1.0]
+    >>> median3([9.0, 0.0, 0.0, 9.0, 0.0, 1.0]).tolist()
+    [0.0, 0.0, 0.0, 0.0, 1.0, 1.0]
     """
     x = np.asarray(values, dtype=float)
     out = x.copy()
     if x.size >= 3:
         stacked = np.stack([x[:-2], x[1:-1], x[2:]])
         out[1:-1] = np.median(stacked, axis=0)
+        out[0] = np.median(x[:3])
+        out[-1] = np.median(x[-3:])
     return out
 
 

@@ -1,0 +1,380 @@
+"""The bench and session API on a real server, with the emulator on a real pty."""
+
+from __future__ import annotations
+
+import asyncio
+import base64
+import json
+import math
+import os
+import socket
+import threading
+import time
+from collections.abc import Callable
+
+import pytest
+from tests.bench.conftest import BenchServer, bench_options, wait_until
+from websockets.asyncio.client import connect as ws_connect
+
+from magsea.bench.protocol import counts_for_torque, firmware_row
+from magsea.core.element import element_torque
+from magsea.core.presets import get_preset
+
+MakeServer = Callable[..., BenchServer]
+
+
+def test_ports_status_and_readings(make_server: MakeServer) -> None:
+    srv = make_server()
+    c = srv.client()
+    ports = c.get("/api/bench/ports").json()
+    emu = [p for p in ports if p["name"] == "emulator"]
+    assert emu and emu[0]["allowed"] and emu[0]["vid"] == 0x0D28
+    wait_until(lambda: c.get("/api/bench/status").json()["state"] == "connected")
+    r = c.post("/api/bench/emulator/deflection", json={"deflection_deg": 4})
+    assert r.status_code == 200
+    model = r.json()["model_torque_nm"]
+    assert c.post("/api/bench/emulator/press").status_code == 200
+    rows = wait_until(lambda: c.get("/api/bench/readings", params={"since": 0}).json()["readings"])
+    reading = rows[-1]
+    assert set(reading) >= {"id", "received_at", "counts", "torque_nm", "firmware_torque_nm"}
+    assert reading["kind"] == "reading"
+    assert reading["firmware_torque_nm"] == pytest.approx(model, abs=0.01)
+    # No calibration of ours: torque_nm is the firmware's calibration.
+    assert reading["torque_nm"] == pytest.approx(reading["firmware_torque_nm"], abs=1e-3)
+    assert abs(reading["received_at"] - time.time()) < 60
+    # since= pages on.
+    later = c.get("/api/bench/readings", params={"since": reading["id"]}).json()
+    assert later["readings"] == [] and later["last_id"] == reading["id"]
+
+
+def test_only_allow_listed_ports_can_be_opened(make_server: MakeServer) -> None:
+    srv = make_server()
+    c = srv.client()
+    for path in ("/etc/passwd", "/dev/ttyS0", "/dev/pts/4242", "../../dev/ttyACM0"):
+        r = c.post("/api/bench/connect", json={"port": path})
+        assert r.status_code == 422
+        body = r.json()["error"]
+        assert body["field"] == "port"
+        assert "allow-list" in body["message"] and repr(path) in body["message"]
+    r = c.post("/api/bench/connect", json={"vid": 1})
+    assert r.status_code == 422
+    assert "vid and pid must both be given" in r.json()["error"]["message"]
+    # The emulator is always allowed, and still connected.
+    r = c.post("/api/bench/connect", json={"port": "emulator"})
+    assert r.status_code == 200 and r.json()["state"] == "connected"
+
+
+def test_emulator_controls_validate_their_input(make_server: MakeServer) -> None:
+    srv = make_server()
+    c = srv.client()
+    r = c.post("/api/bench/emulator/deflection", json={"deflection_deg": 45})
+    assert r.status_code == 422
+    assert "deflection_deg must be within" in r.json()["error"]["message"]
+    r = c.post("/api/bench/emulator/deflection", json={"deflection_deg": "x"})
+    assert r.status_code == 422
+    c.post("/api/bench/disconnect")
+    r = c.post("/api/bench/emulator/press")
+    assert r.status_code == 409
+    assert "not connected to the emulator" in r.json()["error"]["message"]
+
+
+def test_unplug_and_replug_through_the_api(make_server: MakeServer) -> None:
+    srv = make_server()
+    c = srv.client()
+    wait_until(lambda: c.get("/api/bench/status").json()["state"] == "connected")
+    old = c.get("/api/bench/status").json()["path"]
+    c.post("/api/bench/emulator/plug", json={"plugged": False})
+    st = wait_until(
+        lambda: (s := c.get("/api/bench/status").json())["state"] == "reconnecting" and s
+    )
+    assert st["error"]
+    new = c.post("/api/bench/emulator/plug", json={"plugged": True}).json()["path"]
+    st = wait_until(lambda: (s := c.get("/api/bench/status").json())["state"] == "connected" and s)
+    assert st["path"] == new and st["reconnects"] == 1
+    assert old is not None
+
+
+def test_tare_creates_a_calibration_that_zeroes_the_readings(make_server: MakeServer) -> None:
+    opts = bench_options()
+    opts.emulator.zero_error_nm = 0.4  # the bridge is off by 0.4 Nm at rest
+    srv = make_server(opts)
+    c = srv.client()
+    wait_until(lambda: c.get("/api/bench/status").json()["state"] == "connected")
+    r = c.post("/api/bench/tare", json={"count": 5, "press_emulator": True})
+    assert r.status_code == 200, r.text
+    cal = r.json()["calibration"]
+    assert cal["kind"] == "firmware+tare" and cal["zero_offset_counts"] > 0
+    c.post("/api/bench/emulator/deflection", json={"deflection_deg": 6})
+    before = c.get("/api/bench/status").json()["last_reading_id"]
+    c.post("/api/bench/emulator/press")
+    reading = wait_until(
+        lambda: c.get("/api/bench/readings", params={"since": before}).json()["readings"]
+    )[0]
+    model = float(element_torque(get_preset("okken2021-prototype"), math.radians(6))[0])
+    assert reading["calibration_id"] == cal["id"]
+    assert reading["torque_nm"] == pytest.approx(model, abs=0.02)
+    assert reading["firmware_torque_nm"] == pytest.approx(model + 0.4, abs=0.02)
+
+
+def test_tare_timeout_is_a_clear_error(make_server: MakeServer) -> None:
+    srv = make_server()
+    c = srv.client()
+    r = c.post("/api/bench/tare", json={"count": 3, "timeout_s": 0.2})
+    assert r.status_code == 503
+    assert "Waited 0.2 s for 3 readings" in r.json()["error"]["message"]
+
+
+def test_linear_calibration_with_masses(make_server: MakeServer) -> None:
+    srv = make_server()
+    c = srv.client()
+    slope, zero = 1.2e-5, 80_000.0
+    runs = []
+    for k in (1.0, 1.04):
+        pts = [
+            {"counts": zero + m * 9.80665 * 0.15 / (slope * k), "mass_kg": m, "lever_m": 0.15}
+            for m in (0.0, 1.0, 3.0, 6.0)
+        ]
+        runs.append({"label": f"run {k}", "points": pts})
+    r = c.post("/api/bench/calibrations", json={"name": "masses", "runs": runs, "activate": True})
+    assert r.status_code == 201, r.text
+    body = r.json()
+    assert len(body["runs"]) == 2
+    assert body["report"]["spread_at_ends_percent"][1] == pytest.approx(100 * 0.04 / 1.02, rel=0.02)
+    assert c.get("/api/bench/status").json()["calibration_id"] == body["id"]
+    bad = {"name": "x", "runs": [{"points": [{"counts": 1, "mass_kg": 1}]}]}
+    r = c.post("/api/bench/calibrations", json=bad)
+    assert r.status_code == 422
+
+
+def _capture_all(c, sid: int, emulator_deg: bool = True) -> dict:
+    out = None
+    while True:
+        s = c.get(f"/api/sessions/{sid}").json()
+        if s["complete"]:
+            return out or s
+        c.post("/api/bench/emulator/deflection", json={"deflection_deg": s["next_deflection_deg"]})
+        r = c.post(f"/api/sessions/{sid}/capture", json={"press_emulator": True})
+        assert r.status_code == 200, r.text
+        out = r.json()
+
+
+def test_guided_session_analysis_against_the_model(make_server: MakeServer) -> None:
+    srv = make_server()
+    c = srv.client()
+    d = c.post("/api/designs", json={"name": "prototype", "preset": "okken2021-prototype"})
+    assert d.status_code in (200, 201), d.text
+    r = c.post("/api/sessions", json={"design_id": d.json()["id"], "notes": "first run"})
+    assert r.status_code == 201, r.text
+    s = r.json()
+    assert s["element_label"] == "prototype" and s["next_position_index"] == 0
+    assert len(s["protocol_deg"]) == 22
+    final = _capture_all(c, s["id"])
+    assert final["complete"] and len(final["points"]) == 22
+    # Every point keeps the raw readings behind it.
+    pid = final["points"][5]["id"]
+    rr = c.get(f"/api/sessions/{s['id']}/points/{pid}/readings").json()
+    assert len(rr) == 1 and rr[0]["kind"] == "reading"
+    a = c.get(f"/api/sessions/{s['id']}/analysis").json()
+    assert a["base_stiffness_nm_per_rad"] == pytest.approx(31.7, rel=0.1)
+    assert a["max_stiffness_nm_per_rad"] > 5 * a["base_stiffness_nm_per_rad"]
+    assert a["model"]["force_scale_factor"] == pytest.approx(1.0, abs=0.03)
+    assert a["model"]["rmse_nm"] < 0.1
+    assert abs(a["asymmetry"]["max_abs_nm"]) < 0.1
+
+
+def test_undo_redo_and_finish(make_server: MakeServer) -> None:
+    srv = make_server()
+    c = srv.client()
+    sid = c.post(
+        "/api/sessions", json={"element_label": "free label", "protocol_deg": [0, 2, 4, 0, -2, -4]}
+    ).json()["id"]
+    for _ in range(3):
+        assert c.post(f"/api/sessions/{sid}/capture", json={"press_emulator": True}).is_success
+    s = c.post(f"/api/sessions/{sid}/undo").json()
+    assert [p["position_index"] for p in s["points"]] == [0, 1]
+    assert s["next_position_index"] == 2
+    redo = c.post(
+        f"/api/sessions/{sid}/capture", json={"position_index": 0, "press_emulator": True}
+    )
+    assert redo.status_code == 200
+    s = c.get(f"/api/sessions/{sid}", params={"include_discarded": True}).json()
+    assert len(s["points"]) == 4  # nothing is deleted: two are marked discarded
+    assert sum(p["discarded"] for p in s["points"]) == 2
+    c.post(f"/api/sessions/{sid}/finish")
+    r = c.post(f"/api/sessions/{sid}/capture", json={"press_emulator": True})
+    assert r.status_code == 409 and "finished" in r.json()["error"]["message"]
+    r = c.post(f"/api/sessions/{sid}/capture", json={"position_index": 9})
+    assert r.status_code in (409, 422)
+
+
+def test_a_restart_mid_session_loses_no_point(make_server: MakeServer) -> None:
+    first = make_server()
+    c = first.client()
+    sid = c.post("/api/sessions", json={"element_label": "proto"}).json()["id"]
+    captured = []
+    for deg in (0, 1, 2):
+        c.post("/api/bench/emulator/deflection", json={"deflection_deg": deg})
+        r = c.post(f"/api/sessions/{sid}/capture", json={"press_emulator": True})
+        captured.append(r.json()["captured"])
+    first.stop()
+
+    second = make_server()
+    c2 = second.client()
+    s = c2.get(f"/api/sessions/{sid}").json()
+    assert [p["id"] for p in s["points"]] == [p["id"] for p in captured]
+    assert [p["torque_nm"] for p in s["points"]] == pytest.approx(
+        [p["torque_nm"] for p in captured]
+    )
+    assert s["next_position_index"] == 3 and s["status"] == "open"
+    c2.post("/api/bench/emulator/deflection", json={"deflection_deg": 3})
+    r = c2.post(f"/api/sessions/{sid}/capture", json={"press_emulator": True})
+    assert r.status_code == 200 and r.json()["captured"]["position_index"] == 3
+    # Readings of both runs are all stored, with increasing ids.
+    ids = [
+        x["id"] for x in c2.get("/api/bench/readings", params={"limit": 10000}).json()["readings"]
+    ]
+    assert ids == sorted(ids) and len(ids) >= 4
+
+
+def test_capture_while_unplugged_fails_cleanly_and_keeps_the_points(
+    make_server: MakeServer,
+) -> None:
+    srv = make_server()
+    c = srv.client()
+    sid = c.post("/api/sessions", json={"element_label": "proto"}).json()["id"]
+    assert c.post(f"/api/sessions/{sid}/capture", json={"press_emulator": True}).is_success
+    c.post("/api/bench/emulator/plug", json={"plugged": False})
+    r = c.post(f"/api/sessions/{sid}/capture", json={"timeout_s": 0.3})
+    assert r.status_code == 503
+    assert "Waited 0.3 s for 1 readings" in r.json()["error"]["message"]
+    c.post("/api/bench/emulator/plug", json={"plugged": True})
+    wait_until(lambda: c.get("/api/bench/status").json()["state"] == "connected")
+    r = c.post(f"/api/sessions/{sid}/capture", json={"press_emulator": True, "timeout_s": 5})
+    assert r.status_code == 200
+    assert [p["position_index"] for p in r.json()["points"]] == [0, 1]
+
+
+def test_window_capture_in_streaming_mode(make_server: MakeServer) -> None:
+    srv = make_server(bench_options(mode="stream", rate_hz=200.0, spike_probability=0.0))
+    c = srv.client()
+    c.post("/api/bench/emulator/deflection", json={"deflection_deg": 7})
+    sid = c.post(
+        "/api/sessions",
+        json={"element_label": "proto", "capture_mode": "window", "window_s": 0.5},
+    ).json()["id"]
+    emu = srv.acquisition.emulator
+    spike = round(counts_for_torque(emu.model_torque_nm + 20.0))  # a 20 Nm spike
+    result: dict = {}
+
+    def capture() -> None:
+        result["r"] = srv.client().post(f"/api/sessions/{sid}/capture", json={})
+
+    worker = threading.Thread(target=capture)
+    worker.start()
+    for delay in (0.15, 0.15):  # two isolated spikes inside the window
+        time.sleep(delay)
+        emu.inject(firmware_row(spike & 0xFFFFFF, spike))
+    worker.join(10)
+    r = result["r"]
+    assert r.status_code == 200, r.text
+    point = r.json()["captured"]
+    assert point["n_readings"] >= 50
+    model = float(element_torque(get_preset("okken2021-prototype"), math.radians(7))[0])
+    # Without the median-of-3 the two spikes would shift the mean by about 0.4 Nm.
+    assert point["torque_nm"] == pytest.approx(model, abs=0.01)
+    # The raw readings behind the point keep the spikes: raw data is never altered.
+    rr = c.get(f"/api/sessions/{sid}/points/{point['id']}/readings").json()
+    assert len(rr) == point["n_readings"]
+    assert sum(1 for x in rr if x["counts"] == spike) == 2
+
+
+def test_export_and_import_thesis_csv(make_server: MakeServer) -> None:
+    srv = make_server()
+    c = srv.client()
+    sid = c.post("/api/sessions", json={"element_label": "proto"}).json()["id"]
+    final = _capture_all(c, sid)
+    text = c.get(f"/api/sessions/{sid}/export", params={"format": "thesis"}).text
+    lines = text.strip().splitlines()
+    assert lines[0] == "raw value , signed value , Voltage [mV], torque[Nm]"
+    torques = [float(line.split(",")[3]) for line in lines[1:]]
+    assert torques == pytest.approx([p["torque_nm"] for p in final["points"]], abs=5e-4)
+    tidy = c.get(f"/api/sessions/{sid}/export", params={"format": "csv"}).text
+    assert tidy.splitlines()[0].startswith("position_index,deflection_deg,deflection_rad")
+    r = c.post("/api/sessions/import", json={"csv": text, "element_label": "proto (thesis)"})
+    assert r.status_code == 201, r.text
+    imported = r.json()
+    assert imported["protocol_deg"] == final["protocol_deg"]
+    assert [p["torque_nm"] for p in imported["points"]] == pytest.approx(torques)
+    cmp = c.post("/api/sessions/compare", json={"session_ids": [sid, imported["id"]]}).json()
+    assert abs(cmp["sessions"][1]["base_stiffness_nm_per_rad_change_percent"]) < 1.0
+    spring = c.get(f"/api/sessions/{imported['id']}/spring").json()
+    assert len(spring["deflection_rad"]) == 21
+    bad = c.post("/api/sessions/import", json={"csv": "1,2,3\n", "element_label": "x"})
+    assert bad.status_code == 422 and "row 1" in bad.json()["error"]["message"]
+
+
+def _stalled_websocket(port: int) -> socket.socket:
+    """A websocket client that completes the handshake and then never reads."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    sock.connect(("127.0.0.1", port))
+    key = base64.b64encode(os.urandom(16)).decode()
+    sock.sendall(
+        (
+            f"GET /api/bench/stream?queue=50 HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n"
+            "Upgrade: websocket\r\nConnection: Upgrade\r\n"
+            f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n"
+        ).encode()
+    )
+    head = b""
+    while b"\r\n\r\n" not in head:
+        head += sock.recv(1)
+    assert head.startswith(b"HTTP/1.1 101")
+    return sock
+
+
+async def _listen(url: str, seconds: float) -> list[int]:
+    ids: list[int] = []
+    async with ws_connect(url, max_size=None) as ws:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            try:
+                msg = json.loads(await asyncio.wait_for(ws.recv(), 0.5))
+            except TimeoutError:
+                continue
+            if msg["type"] == "readings":
+                ids.extend(r["id"] for r in msg["readings"])
+    return ids
+
+
+def test_websocket_fan_out_and_a_stalled_client(make_server: MakeServer) -> None:
+    srv = make_server(bench_options(mode="stream", rate_hz=1000.0))
+    c = srv.client()
+    wait_until(lambda: c.get("/api/bench/status").json()["state"] == "connected")
+    stalled = _stalled_websocket(srv.port)
+    try:
+
+        async def both() -> list[list[int]]:
+            return list(await asyncio.gather(_listen(srv.ws_url, 2.5), _listen(srv.ws_url, 2.5)))
+
+        a, b = asyncio.run(both())
+        subs = list(srv.acquisition._subscribers)
+        dropped = max(s.dropped for s in subs)
+    finally:
+        stalled.close()
+    assert len(a) > 1000 and len(b) > 1000
+    # Both got every line in the time they were both listening, gap-free and identical.
+    lo, hi = max(a[0], b[0]), min(a[-1], b[-1])
+    sa = [i for i in a if lo <= i <= hi]
+    sb = [i for i in b if lo <= i <= hi]
+    assert sa == sb == list(range(lo, hi + 1))
+    # The stalled client lost readings of its own queue; the others lost none.
+    assert dropped > 0
+    # Storage never waited for anyone: after a disconnect every received line is stored.
+    c.post("/api/bench/disconnect")
+    status = wait_until(
+        lambda: (
+            (s := c.get("/api/bench/status").json())["lines_stored"] == s["lines_received"] and s
+        )
+    )
+    assert status["store_errors"] == 0 and status["lines_stored"] > 2000
