@@ -287,6 +287,7 @@ def _spring_eval(
 ) -> tuple[float, float]:
     """Torque and stiffness of a piecewise polynomial, extended linearly at the ends.
 
+    ``c`` holds one interval per row (``Spring.coefficients.T``), highest power first.
     ``inv_h > 0`` marks equally spaced breakpoints (1 / spacing): the interval is then
     found by one multiplication instead of a binary search.
     """
@@ -312,11 +313,16 @@ def _spring_eval(
             i = lo
         xc = x
     dx = xc - bp[i]
-    v = c[0, i]
+    if c.shape[1] == 4:  # cubic pieces (splines): unrolled
+        c0, c1, c2, c3 = c[i, 0], c[i, 1], c[i, 2], c[i, 3]
+        v = ((c0 * dx + c1) * dx + c2) * dx + c3
+        d = (3.0 * c0 * dx + 2.0 * c1) * dx + c2
+        return v + d * (x - xc), d
+    v = c[i, 0]
     d = 0.0
-    for j in range(1, c.shape[0]):
+    for j in range(1, c.shape[1]):
         d = d * dx + v
-        v = v * dx + c[j, i]
+        v = v * dx + c[i, j]
     return v + d * (x - xc), d
 
 
@@ -398,6 +404,8 @@ def _run(
     vamp = sc[7]
     n_over_g = n / g
     inv_im = 1.0 / im
+    half_dt = 0.5 * dt
+    sixth_dt = dt / 6.0
     inv_k_lin = 1.0 / k_lin
     a_u = g * n * k_lin / im
     a_tau = n * n * k_lin / im
@@ -411,12 +419,9 @@ def _run(
     n2_hold = n2_fix
     clamps = 0
     max_defl = 0.0
-    d0 = np.zeros(4)
     j = 0
     hold_count = 0
     rec_count = 0
-    d1 = np.zeros(4)
-    dq = np.zeros(4)
     # signals at t (carried from the previous step's t + dt), t + dt/2 and t + dt
     ref_a, v_a, acc_a = _signals(0.0, kind, level, amp, f0, f1, dur, log_sweep, vamp, 0.0)
     # log sweep: exp(lam t / dur) by recurrence, recomputed exactly every 1024 steps
@@ -452,19 +457,23 @@ def _run(
         rec_count += 1
         if rec_count == rec_every:
             rec_count = 0
+        # Runge-Kutta stages in scalars: the previous stage's derivative (p*) and the
+        # weighted sum (w*) stay in registers
+        p0 = p1 = pq = 0.0
+        w0 = w1 = wq = 0.0
         for s in range(4):
             if s == 0:
                 y0, y1, yq = x0, x1, q
                 ref, v, acc = ref_a, v_a, acc_a
             elif s < 3:
-                y0 = x0 + 0.5 * dt * d0[s - 1]
-                y1 = x1 + 0.5 * dt * d1[s - 1]
-                yq = q + 0.5 * dt * dq[s - 1]
+                y0 = x0 + half_dt * p0
+                y1 = x1 + half_dt * p1
+                yq = q + half_dt * pq
                 ref, v, acc = ref_b, v_b, acc_b
             else:
-                y0 = x0 + dt * d0[2]
-                y1 = x1 + dt * d1[2]
-                yq = q + dt * dq[2]
+                y0 = x0 + dt * p0
+                y1 = x1 + dt * p1
+                yq = q + dt * pq
                 ref, v, acc = ref_c, v_c, acc_c
             if linear:
                 tau, dtau, delta, k = y0, y1, y0 * inv_k_lin, k_lin
@@ -525,14 +534,20 @@ def _run(
                 acc1 = a_u * u - a_tau * y0 - a_rate * y1 - a_v * v - k_lin * acc
             else:
                 acc1 = (g * u - n * tau - rm * y1 - n * rd * (n * y1 - v)) * inv_im
-            d0[s] = y1
-            d1[s] = acc1
-            dq[s] = v
+            p0, p1, pq = y1, acc1, v
+            if s == 0 or s == 3:
+                w0 += y1
+                w1 += acc1
+                wq += v
+            else:
+                w0 += 2.0 * y1
+                w1 += 2.0 * acc1
+                wq += 2.0 * v
         if i == n_steps:
             break
-        x0 += dt / 6.0 * (d0[0] + 2.0 * d0[1] + 2.0 * d0[2] + d0[3])
-        x1 += dt / 6.0 * (d1[0] + 2.0 * d1[1] + 2.0 * d1[2] + d1[3])
-        q += dt / 6.0 * (dq[0] + 2.0 * dq[1] + 2.0 * dq[2] + dq[3])
+        x0 += sixth_dt * w0
+        x1 += sixth_dt * w1
+        q += sixth_dt * wq
     return rec, clamps, max_defl
 
 
@@ -827,9 +842,10 @@ def simulate(
         )
     state0 = plant.equilibrium(scenario.initial_torque_nm)
     if plant.kind == "linear":
-        sp_x, sp_c = np.array([-1.0, 1.0]), np.array([[1.0], [-1.0]])
+        sp_x, sp_c = np.array([-1.0, 1.0]), np.array([[1.0, -1.0]])
     else:
-        sp_x, sp_c = plant.spring.breakpoints_rad, plant.spring.coefficients
+        sp_x = plant.spring.breakpoints_rad
+        sp_c = np.ascontiguousarray(plant.spring.coefficients.T)
     start = time.perf_counter()
     rec, clamps, max_defl = _run(
         plant.kind == "linear",
@@ -841,7 +857,7 @@ def simulate(
         setup.tab_k,
         setup.tab_n2,
         setup.model.breakpoints_rad,
-        setup.model.coefficients,
+        np.ascontiguousarray(setup.model.coefficients.T),
         setup.model is plant.spring,
         _uniform_inverse_spacing(sp_x),
         _uniform_inverse_spacing(setup.model.breakpoints_rad),
