@@ -281,7 +281,7 @@ def parse_plant(
 # --------------------------------------------------------------------------- compiled loop
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", fastmath={"contract"})
 def _spring_eval(
     x: float, bp: NDArray[np.float64], c: NDArray[np.float64], inv_h: float
 ) -> tuple[float, float]:
@@ -334,7 +334,7 @@ def _uniform_inverse_spacing(bp: NDArray[np.float64]) -> float:
     return 0.0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always", fastmath={"contract"})
 def _signals(
     t: float,
     kind: int,
@@ -366,7 +366,7 @@ def _signals(
     return level, vamp * math.sin(ph), vamp * math.cos(ph) * 2.0 * math.pi * f
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath={"contract"})
 def _run(
     linear: bool,
     k_lin: float,
