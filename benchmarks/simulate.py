@@ -1,0 +1,115 @@
+"""Simulator benchmark: a 100 s torque-tracking sweep against scipy's LSODA.
+
+Prints, in one run on this machine:
+- the compute time of a 100 s torque-tracking sweep (1 Hz .. 1 kHz, log sweep,
+  9 Nm offset, 1 Nm amplitude) on the non-linear plant (the Okken (2021) prototype's
+  modelled spring) with the gain-scheduled LQR, at the step size the simulator chooses
+  (about 9 us), after warm-up (JIT cache loaded); best of 3;
+- the named baseline: scipy ``solve_ivp`` (LSODA, rtol 1e-6, max_step 20 us) on the same
+  closed loop (``magsea.core.simulate.reference_rhs``) over a 0.2 s window, scaled to
+  100 s, and the ratio baseline / compiled;
+- the agreement of the two over that window (max |torque difference|);
+- the wall time of the whole study (``magsea paper``, 100 s sweeps) unless
+  ``--skip-paper`` is given.
+
+Targets (issue): the 100 s sweep in <= 1 s of compute; >= 300x faster than the
+baseline; a whole ``magsea paper`` run in <= 60 s.
+Run: ``.venv/bin/python benchmarks/simulate.py``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+import warnings
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from magsea.core.actuator import Plant
+from magsea.core.control import Controller
+from magsea.core.paper import prototype_spring, run_paper
+from magsea.core.simulate import Scenario, reference_rhs, simulate
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--skip-paper", action="store_true")
+    args = parser.parse_args()
+
+    plant = Plant.nonlinear(prototype_spring())
+    ctrl = Controller(kind="scheduled")
+    sweep = Scenario("tracking", offset_nm=9.0, amplitude_nm=1.0, f0_hz=1.0, f1_hz=1000.0,
+                     duration_s=100.0)  # fmt: skip
+
+    # warm-up: load (or build) the compiled loop
+    t0 = time.perf_counter()
+    simulate(plant, ctrl, Scenario("tracking", offset_nm=9.0, duration_s=0.01), estimate=False)
+    warm = time.perf_counter() - t0
+
+    best_kernel = best_wall = best_cpu = float("inf")
+    res = None
+    for _ in range(3):
+        t0 = time.perf_counter()
+        c0 = time.thread_time()
+        res = simulate(plant, ctrl, sweep, warn=False)
+        best_cpu = min(best_cpu, time.thread_time() - c0)
+        best_wall = min(best_wall, time.perf_counter() - t0)
+        best_kernel = min(best_kernel, res.compute_time_s)
+    assert res is not None
+    kernel = Scenario("tracking", offset_nm=9.0, amplitude_nm=1.0, f0_hz=1.0, f1_hz=1000.0,
+                      duration_s=100.0)  # fmt: skip
+    best_kernel_cpu = float("inf")
+    for _ in range(3):
+        c0 = time.thread_time()
+        simulate(plant, ctrl, kernel, warn=False, estimate=False)
+        best_kernel_cpu = min(best_kernel_cpu, time.thread_time() - c0)
+
+    window = 0.2
+    short = Scenario("tracking", offset_nm=9.0, amplitude_nm=1.0, f0_hz=1.0, f1_hz=1000.0,
+                     duration_s=100.0)  # same sweep law; integrate its first 0.2 s  # fmt: skip
+    rhs, x0 = reference_rhs(plant, ctrl, short)
+    t0 = time.perf_counter()
+    c0 = time.thread_time()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ref = solve_ivp(rhs, (0.0, window), x0, method="LSODA", rtol=1e-6, max_step=20e-6,
+                        dense_output=True)  # fmt: skip
+    lsoda = time.perf_counter() - t0
+    lsoda_cpu = time.thread_time() - c0
+    lsoda_100 = lsoda * 100.0 / window
+
+    # agreement over the window
+    t = res.time_s[res.time_s <= window]
+    tau_ref = np.array([plant.measure(x)[0] for x in ref.sol(t).T])
+    err = float(np.max(np.abs(tau_ref - res.series["torque_nm"][: t.size])))
+
+    print("simulate: 100 s torque-tracking sweep, non-linear plant, gain-scheduled LQR")
+    print(f"  step size                      {res.dt_s * 1e6:.3f} us ({res.steps:,} RK4 steps)")
+    print(f"  warm-up (JIT load/compile)     {warm:.2f} s")
+    print(f"  compiled loop, best of 3       {best_kernel:.3f} s wall  (target <= 1 s)")
+    print(f"  same, CPU time of the thread   {best_kernel_cpu:.3f} s (not slowed by other load)")
+    print(f"  simulate() incl. estimation    {best_wall:.3f} s wall, {best_cpu:.3f} s CPU")
+    print(f"  machine load average (1 min)   {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+    print(f"  bandwidth at 9 Nm              {res.metrics['bandwidth_hz']:.1f} Hz")
+    print(f"baseline: solve_ivp LSODA rtol 1e-6 max_step 20 us, {window} s window")
+    print(f"  window                         {lsoda:.2f} s ({ref.nfev} evaluations)")
+    print(f"  scaled to 100 s                {lsoda_100:.0f} s")
+    print(f"  ratio baseline / compiled      {lsoda_100 / best_kernel:.0f}x  (target >= 300x)")
+    print(f"  ratio, CPU time                {lsoda_cpu * 100.0 / window / best_kernel_cpu:.0f}x")
+    print(f"  max |torque difference|        {err:.2e} Nm over the window")
+
+    if not args.skip_paper:
+        t0 = time.perf_counter()
+        paper = run_paper()
+        wall = time.perf_counter() - t0
+        print("paper: the whole study (3 plants x 3 controllers, 100 s sweeps)")
+        print(f"  wall time                      {wall:.1f} s  (target <= 60 s)")
+        c = paper.comparisons
+        print(f"  bandwidth gain at 9 Nm         "
+              f"{c['bandwidth_nonlinear_scheduled_9nm_vs_linear_low_pct']:.1f} %")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
