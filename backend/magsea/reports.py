@@ -13,6 +13,20 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 CONTROLLER_NAMES = {"scheduled": "gain-scheduled"}
+# one colour per controller in every figure: fixed low LQR, fixed high LQR, scheduled
+_PALETTE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
+_PLANT_DASH = {"nonlinear": "solid"}
+
+
+def _color(code: str) -> str:
+    """Colour of a controller: scheduled green, fixed LQRs by ascending stiffness."""
+    if code == "scheduled" or code.startswith("scheduled"):
+        return _PALETTE[2]
+    try:
+        k = float(code.partition(":")[2])
+    except ValueError:
+        return _PALETTE[3]
+    return _PALETTE[0] if k <= 100.0 else _PALETTE[1]
 
 
 def _ctrl_name(code: str) -> str:
@@ -35,15 +49,16 @@ def fig18(paper: dict[str, Any]) -> go.Figure:
         subplot_titles=[f"k = {k} Nm/rad" for k in keys] + ["current" for _ in keys],
     )  # fmt: skip
     for col, k in enumerate(keys, start=1):
-        for row in paper["fig18"][k]:
+        for idx, row in enumerate(paper["fig18"][k]):
             t_ms = [1e3 * t for t in row["time_s"]]
             name = f"R = {row['r']:g}"
+            line = {"color": _PALETTE[idx % len(_PALETTE)]}
             fig.add_trace(
-                go.Scatter(x=t_ms, y=row["torque_nm"], name=name, legendgroup=name,
+                go.Scatter(x=t_ms, y=row["torque_nm"], name=name, legendgroup=name, line=line,
                            showlegend=col == 1), row=1, col=col,
             )  # fmt: skip
             fig.add_trace(
-                go.Scatter(x=t_ms, y=row["current_a"], name=name, legendgroup=name,
+                go.Scatter(x=t_ms, y=row["current_a"], name=name, legendgroup=name, line=line,
                            showlegend=False), row=2, col=col,
             )  # fmt: skip
         fig.update_xaxes(title_text="time [ms]", row=2, col=col)
@@ -92,6 +107,7 @@ def _step_figure(paper: dict[str, Any], cases: list[tuple[float, float]], plant:
             for row, key in enumerate(("torque_nm", "current_a", "stiffness_nm_per_rad"), 1):
                 fig.add_trace(
                     go.Scatter(x=t_ms, y=s[key], name=name, legendgroup=name,
+                               line={"color": _color(run["controller"])},
                                showlegend=(row == 1 and col == 1)), row=row, col=col,
                 )  # fmt: skip
         fig.update_xaxes(title_text="time [ms]", row=3, col=col)
@@ -113,6 +129,8 @@ def fig21(paper: dict[str, Any]) -> go.Figure:
             go.Scatter(
                 x=[1e3 * t for t in s["time_s"]], y=s["torque_nm"],
                 name=f"{_plant_name(run['plant'])}, {_ctrl_name(run['controller'])}",
+                line={"color": _color(run["controller"]),
+                      "dash": "solid" if run["plant"].endswith(":30") else "dash"},
             )
         )  # fmt: skip
     fig.update_layout(
@@ -134,7 +152,9 @@ def _frequency_figure(paper: dict[str, Any], scenario: str, offset: float, title
         titles.append(_plant_name(p))
         if phase:
             titles.append("")
-    fig = make_subplots(rows=rows, cols=1, shared_xaxes=True, subplot_titles=titles)
+    fig = make_subplots(
+        rows=rows, cols=1, shared_xaxes=True, subplot_titles=titles, vertical_spacing=0.04
+    )
     for i, plant in enumerate(plants):
         row = i * (2 if phase else 1) + 1
         for run in paper[scenario]:
@@ -144,13 +164,14 @@ def _frequency_figure(paper: dict[str, Any], scenario: str, offset: float, title
             if fr is None:
                 continue
             name = _ctrl_name(run["controller"])
+            line = {"color": _color(run["controller"])}
             fig.add_trace(
-                go.Scatter(x=fr["frequency_hz"], y=fr["magnitude_db"], name=name,
+                go.Scatter(x=fr["frequency_hz"], y=fr["magnitude_db"], name=name, line=line,
                            legendgroup=name, showlegend=i == 0), row=row, col=1,
             )  # fmt: skip
             if phase:
                 fig.add_trace(
-                    go.Scatter(x=fr["frequency_hz"], y=fr["phase_deg"], name=name,
+                    go.Scatter(x=fr["frequency_hz"], y=fr["phase_deg"], name=name, line=line,
                                legendgroup=name, showlegend=False), row=row + 1, col=1,
                 )  # fmt: skip
         ylabel = "magnitude [dB]" if scenario == "tracking" else "|Z| [dB re 1 Nm/rad]"

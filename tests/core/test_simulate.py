@@ -211,3 +211,15 @@ def test_parsers_and_validation():
         simulate(Plant.linear(30.0), Controller(), Scenario(), dt_s=1.0)
     with pytest.raises(ControlError, match="sample_rate_hz"):
         reference_rhs(Plant.linear(30.0), Controller(sample_rate_hz=1000.0), Scenario())
+
+
+def test_nonlinear_plant_at_small_deflection_matches_the_linear_plant_at_k0(poly_spring):
+    k0 = poly_spring.stiffness_nm_per_rad(0.0)
+    ctrl = parse_controller("lqr:30")
+    sc = parse_scenario("step:0:0.01", duration_s=0.01)
+    nl = simulate(Plant.nonlinear(poly_spring), ctrl, sc, dt_s=2e-6)
+    lin = simulate(Plant.linear(k0), ctrl, sc, dt_s=2e-6)
+    # a 0.01 Nm step deflects 0.3 mrad: the stiffness changes by < 1e-3 relative
+    assert_allclose(nl.series["torque_nm"], lin.series["torque_nm"], atol=2e-3 * 0.01)
+    far = simulate(Plant.linear(1.2 * k0), ctrl, sc, dt_s=2e-6)
+    assert np.max(np.abs(far.series["torque_nm"] - lin.series["torque_nm"])) > 2e-2 * 0.01
