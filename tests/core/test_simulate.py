@@ -223,3 +223,15 @@ def test_nonlinear_plant_at_small_deflection_matches_the_linear_plant_at_k0(poly
     assert_allclose(nl.series["torque_nm"], lin.series["torque_nm"], atol=2e-3 * 0.01)
     far = simulate(Plant.linear(1.2 * k0), ctrl, sc, dt_s=2e-6)
     assert np.max(np.abs(far.series["torque_nm"] - lin.series["torque_nm"])) > 2e-2 * 0.01
+
+
+def test_a_too_slow_discrete_loop_is_reported_as_diverged():
+    plant = Plant.linear(300.0)
+    sc = parse_scenario("step:0:1", duration_s=0.05)
+    bad = simulate(plant, parse_controller("lqr:300", sample_rate_hz=500.0), sc)
+    assert bad.metrics["diverged"] is True
+    assert bad.metrics["settling_time_s"] is None
+    assert any("diverged" in w for w in bad.warnings)
+    json.dumps(bad.to_dict(), allow_nan=False)
+    good = simulate(plant, parse_controller("lqr:300", sample_rate_hz=20_000.0), sc)
+    assert good.metrics["diverged"] is False

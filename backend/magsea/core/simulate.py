@@ -420,6 +420,7 @@ def _run(
     clamps = 0
     max_defl = 0.0
     j = 0
+    blown = False
     hold_count = 0
     rec_count = 0
     # signals at t (carried from the previous step's t + dt), t + dt/2 and t + dt
@@ -524,6 +525,9 @@ def _run(
                         rec[9, j] = v
                         rec[10, j] = y1 if not linear else (dtau / k_lin + v) / n
                         j += 1
+                        if not abs(tau) < 1e12:  # diverged (or NaN): stop, rest is NaN
+                            blown = True
+                            break
                     if abs(delta) > max_defl:
                         max_defl = abs(delta)
                     if i == n_steps:
@@ -543,11 +547,13 @@ def _run(
                 w0 += 2.0 * y1
                 w1 += 2.0 * acc1
                 wq += 2.0 * v
-        if i == n_steps:
+        if i == n_steps or blown:
             break
         x0 += sixth_dt * w0
         x1 += sixth_dt * w1
         q += sixth_dt * wq
+    if blown:
+        rec[:, j:] = np.nan
     return rec, clamps, max_defl
 
 
@@ -732,11 +738,14 @@ class SimulationResult:
         }
         if include_series:
             sl = _decimate(self.time_s.size, max_points)
-            out["series"] = {
-                k: np.nan_to_num(v[sl], nan=0.0, posinf=0.0, neginf=0.0).tolist()
-                for k, v in self.series.items()
-            }
+            out["series"] = {k: _json_list(v[sl]) for k, v in self.series.items()}
         return out
+
+
+def _json_list(values: NDArray[np.float64]) -> list[float | None]:
+    if np.all(np.isfinite(values)):
+        return values.tolist()
+    return [float(v) if math.isfinite(v) else None for v in values]
 
 
 def _json_safe(value: Any) -> Any:
@@ -869,6 +878,25 @@ def simulate(
         rec_every,
     )
     elapsed = time.perf_counter() - start
+    with np.errstate(all="ignore"):  # a diverged run holds huge values and NaN
+        return _result(plant, controller, scenario, setup, rec, clamps, max_defl, dt, n_steps,
+                       elapsed, estimate, warn)  # fmt: skip
+
+
+def _result(
+    plant: Plant,
+    controller: Controller,
+    scenario: Scenario,
+    setup: _Setup,
+    rec: NDArray[np.float64],
+    clamps: int,
+    max_defl: float,
+    dt: float,
+    n_steps: int,
+    elapsed: float,
+    estimate: bool,
+    warn: bool,
+) -> SimulationResult:
     series = {name: rec[i] for i, name in enumerate(SERIES)}
     if controller.kind == "lqr":
         series.pop("n2_a_s_per_nm")
@@ -882,7 +910,7 @@ def simulate(
         )
         notes.append(msg)
         if warn:
-            warnings.warn(msg, ScheduleRangeWarning, stacklevel=2)
+            warnings.warn(msg, ScheduleRangeWarning, stacklevel=4)
     if plant.kind == "nonlinear":
         lo, hi = plant.spring.deflection_range_rad
         if max_defl > min(-lo, hi):
@@ -890,7 +918,17 @@ def simulate(
                 f"the deflection reached {max_defl:.4g} rad, beyond the modelled spring range "
                 f"({lo:.4g}..{hi:.4g} rad); the spring was extended linearly there"
             )
+    tau = series["torque_nm"]
+    bound = 100.0 * (float(np.max(np.abs(series["reference_nm"]))) + 1.0)
+    diverged = bool(not np.all(np.isfinite(tau)) or np.nanmax(np.abs(tau)) > bound)
+    if diverged:
+        notes.append(
+            "the closed loop diverged (unstable): the torque left +-100x the reference range; "
+            "check the loop rate, the gains and the current limit"
+        )
+        estimate = False
     metrics, fr = _metrics(plant, scenario, series, estimate)
+    metrics["diverged"] = diverged
     metrics["max_abs_deflection_rad"] = max_defl
     metrics["schedule_clamped_updates"] = int(clamps)
     return SimulationResult(
@@ -914,17 +952,20 @@ def _metrics(
     plant: Plant, scenario: Scenario, s: dict[str, NDArray[np.float64]], estimate: bool
 ) -> tuple[dict[str, Any], FrequencyResponse | None]:
     t = s["time_s"]
-    peak_current = float(np.max(np.abs(s["current_a"])))
+    peak_current = float(np.nanmax(np.abs(s["current_a"])))
     common: dict[str, Any] = {
         "peak_current_a": peak_current,
-        "rms_current_a": float(np.sqrt(np.mean(s["current_a"] ** 2))),
-        "peak_winding_loss_w": float(np.max(s["winding_loss_w"])),
-        "peak_voltage_v": float(np.max(np.abs(s["voltage_v"]))),
+        "rms_current_a": float(np.sqrt(np.nanmean(s["current_a"] ** 2))),
+        "peak_winding_loss_w": float(np.nanmax(s["winding_loss_w"])),
+        "peak_voltage_v": float(np.nanmax(np.abs(s["voltage_v"]))),
         "stiffness_range_nm_per_rad": [
-            float(np.min(s["stiffness_nm_per_rad"])),
-            float(np.max(s["stiffness_nm_per_rad"])),
+            float(np.nanmin(s["stiffness_nm_per_rad"])),
+            float(np.nanmax(s["stiffness_nm_per_rad"])),
         ],
     }
+    if scenario.kind == "step" and not estimate:  # diverged: no step metrics
+        keys = ("rise_time_s", "settling_time_s", "overshoot_pct", "final_error_nm")
+        return {**dict.fromkeys(keys), **common}, None
     if scenario.kind == "step":
         m = step_metrics(
             t, s["torque_nm"], scenario.tau0_nm, scenario.tau1_nm, current_a=s["current_a"]
