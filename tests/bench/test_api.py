@@ -309,6 +309,8 @@ def test_export_and_import_thesis_csv(make_server: MakeServer) -> None:
     assert abs(cmp["sessions"][1]["base_stiffness_nm_per_rad_change_percent"]) < 1.0
     spring = c.get(f"/api/sessions/{imported['id']}/spring").json()
     assert len(spring["deflection_rad"]) == 21
+    assert spring["simulation_spring"]["source"] == "points"
+    assert spring["simulation_spring"]["torque_nm"] == spring["torque_nm"]
     bad = c.post("/api/sessions/import", json={"csv": "1,2,3\n", "element_label": "x"})
     assert bad.status_code == 422 and "row 1" in bad.json()["error"]["message"]
 

@@ -154,6 +154,7 @@ class BoardEmulator:
         self._deflection_rad = 0.0
         self._torque_nm = float(self._torque_function(0.0))
         self._presses: queue.Queue[int] = queue.Queue()
+        self._paused = threading.Event()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._master: int | None = None
@@ -288,6 +289,13 @@ class BoardEmulator:
             )
         self._presses.put(1)
 
+    def pause(self) -> None:
+        """Stop streaming rows (the pty stays open); :meth:`resume` continues."""
+        self._paused.set()
+
+    def resume(self) -> None:
+        self._paused.clear()
+
     def reset_board(self) -> None:
         """Reset the board: it prints its banner again, possibly in the middle of a line."""
         self._write(HEADER_BYTES)
@@ -353,8 +361,9 @@ class BoardEmulator:
             if now < next_t:
                 self._stop.wait(next_t - now)
                 continue
-            counts = self.sample_counts()
-            self._emit_row(to_raw24(counts), counts)
+            if not self._paused.is_set():
+                counts = self.sample_counts()
+                self._emit_row(to_raw24(counts), counts)
             next_t += period
             if time.monotonic() - next_t > 1.0:  # fell far behind (machine paused): resync
                 next_t = time.monotonic()

@@ -408,12 +408,20 @@ def spring(session_id: int, session: SessionDep) -> dict[str, Any]:
     """Loading points sorted by deflection, plus the odd polynomial fit."""
     rec = bench_repo.get_bench_session(session, session_id=session_id)
     a = analyse_session(rec, with_model=False)
+    x, y = a.deflection_rad.tolist(), a.torque_nm.tolist()
     return {
         "session_id": rec.id,
-        "deflection_rad": a.deflection_rad.tolist(),
-        "torque_nm": a.torque_nm.tolist(),
+        "deflection_rad": x,
+        "torque_nm": y,
         "fit_coefficients": a.fit_coefficients.tolist(),
         "fit_degree": a.fit_degree,
+        # Ready for POST /api/simulations {"spring": ...} (the non-linear plant).
+        "simulation_spring": {
+            "source": "points",
+            "deflection_rad": x,
+            "torque_nm": y,
+            "smooth": True,
+        },
     }
 
 
