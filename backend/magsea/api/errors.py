@@ -57,6 +57,9 @@ _HTTP_CODES = {
 }
 
 
+_BODY_PARSE_DETAIL = "There was an error parsing the body"
+
+
 class PayloadTooLargeError(MagseaError):
     """A request body or upload exceeds the configured limit."""
 
@@ -173,6 +176,10 @@ def install_error_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(_request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        if exc.status_code == 400 and exc.detail == _BODY_PARSE_DETAIL:
+            # FastAPI's answer to a body it cannot decode: an invalid input like any other.
+            message = "The request body cannot be decoded: it must be UTF-8 JSON (or a form)."
+            return JSONResponse(error_body("invalid_input", message, "body"), 422)
         code = _HTTP_CODES.get(exc.status_code, "error")
         message = str(exc.detail) if exc.detail else code.replace("_", " ")
         if exc.status_code == 404 and message == "Not Found":
@@ -180,6 +187,12 @@ def install_error_handlers(app: FastAPI) -> None:
         return JSONResponse(
             error_body(code, message), exc.status_code, headers=getattr(exc, "headers", None)
         )
+
+    @app.exception_handler(OverflowError)
+    async def _overflow(_request: Request, exc: OverflowError) -> JSONResponse:
+        # Numbers beyond what the database or the numerics hold come from the input.
+        message = f"A number in the request is too large to process ({exc})."
+        return JSONResponse(error_body("invalid_input", message), 422)
 
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, exc: Exception) -> JSONResponse:

@@ -30,8 +30,11 @@ from magsea.errors import ConflictError, NotFoundError
 _M = TypeVar("_M", bound=Base)
 
 
+_MAX_ID = 2**63 - 1
+
+
 def _get(session: Session, model: type[_M], object_id: int, what: str) -> _M:
-    obj = session.get(model, object_id)
+    obj = session.get(model, object_id) if 1 <= object_id <= _MAX_ID else None
     if obj is None:
         msg = f"No {what} with id {object_id}."
         raise NotFoundError(msg, field="id", value=object_id)

@@ -12,7 +12,7 @@ from sqlalchemy.orm import Session
 
 from magsea.api.deps import SessionDep
 from magsea.api.evaluate import build_design, evaluate_design, requirement_set
-from magsea.api.schemas.common import errors
+from magsea.api.schemas.common import Id, errors
 from magsea.api.schemas.designs import DesignCreate, DesignOut, design_out
 from magsea.api.schemas.element import ElementCurveOut
 from magsea.core.element import ElementDesign
@@ -25,7 +25,7 @@ Points = Query(default=401, ge=3, le=5001, description="Deflection points.")
 Method = Query(default="default", description="default (exact) or thesis.")
 
 
-def _stored_design(session: Session, design_id: int) -> tuple[Any, ElementDesign, RequirementSet]:
+def _stored_design(session: Session, design_id: Id) -> tuple[Any, ElementDesign, RequirementSet]:
     record = repo.get_design(session, design_id=design_id)
     design = ElementDesign.from_dict(record.design)
     if record.requirement_set_id is not None:
@@ -55,7 +55,7 @@ def list_designs(session: SessionDep) -> list[DesignOut]:
 
 
 @router.get("/designs/{design_id}", summary="Get one stored design", responses=errors(404))
-def get_design(design_id: int, session: SessionDep) -> DesignOut:
+def get_design(design_id: Id, session: SessionDep) -> DesignOut:
     """Return one stored design."""
     return design_out(repo.get_design(session, design_id=design_id))
 
@@ -76,7 +76,7 @@ def create_design(body: DesignCreate, session: SessionDep) -> DesignOut:
     summary="Replace a stored design",
     responses=errors(401, 404, 409, 422),
 )
-def update_design(design_id: int, body: DesignCreate, session: SessionDep) -> DesignOut:
+def update_design(design_id: Id, body: DesignCreate, session: SessionDep) -> DesignOut:
     """Replace a stored design's name, notes, design and references."""
     repo.get_design(session, design_id=design_id)
     record = repo.update_design(session, design_id=design_id, **_create_fields(session, body))
@@ -89,7 +89,7 @@ def update_design(design_id: int, body: DesignCreate, session: SessionDep) -> De
     summary="Delete a stored design",
     responses=errors(401, 404),
 )
-def delete_design(design_id: int, session: SessionDep) -> Response:
+def delete_design(design_id: Id, session: SessionDep) -> Response:
     """Delete a stored design."""
     repo.delete_design(session, design_id=design_id)
     return Response(status_code=204)
@@ -102,7 +102,7 @@ def delete_design(design_id: int, session: SessionDep) -> Response:
     responses=errors(404, 422),
 )
 def design_curve(
-    design_id: int,
+    design_id: Id,
     session: SessionDep,
     points: int = Points,
     method: Literal["default", "thesis"] = Method,
@@ -119,7 +119,7 @@ def design_curve(
     responses={200: {"content": {"text/csv": {}}, "description": "CSV"}} | errors(404, 422),
 )
 def export_csv(
-    design_id: int,
+    design_id: Id,
     session: SessionDep,
     points: int = Points,
     method: Literal["default", "thesis"] = Method,
@@ -149,7 +149,7 @@ def export_csv(
     responses=errors(404, 422),
 )
 def export_json(
-    design_id: int,
+    design_id: Id,
     session: SessionDep,
     response: Response,
     points: int = Points,

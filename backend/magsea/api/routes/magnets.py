@@ -14,7 +14,7 @@ from starlette.requests import HTTPConnection
 
 from magsea.api.deps import SessionDep, SettingsDep, require_write_token
 from magsea.api.errors import PayloadTooLargeError
-from magsea.api.schemas.common import ErrorResponse, StrictModel, errors
+from magsea.api.schemas.common import ErrorResponse, Id, StrictModel, errors
 from magsea.api.schemas.magnets import (
     MagnetCreate,
     MagnetDataset,
@@ -99,7 +99,7 @@ def list_magnets(session: SessionDep) -> list[MagnetDataset]:
 
 
 @router.get("/magnets/{dataset_id}", summary="Get one magnet dataset", responses=errors(404))
-def get_magnet(dataset_id: int, session: SessionDep) -> MagnetDataset:
+def get_magnet(dataset_id: Id, session: SessionDep) -> MagnetDataset:
     """Return one stored force curve."""
     return dataset_out(repo.get_magnet_dataset(session, dataset_id=dataset_id))
 
@@ -182,7 +182,7 @@ async def _read_upload(request: Request, max_bytes: int) -> tuple[str, str, Forc
     responses={409: {"model": ErrorResponse, "description": "Used by a design or built in"}}
     | errors(401, 404),
 )
-def delete_magnet(dataset_id: int, session: SessionDep) -> Response:
+def delete_magnet(dataset_id: Id, session: SessionDep) -> Response:
     """Delete a stored force curve that no saved design references."""
     repo.delete_magnet_dataset(session, dataset_id=dataset_id)
     return Response(status_code=204)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Response
 
 from magsea.api.deps import SessionDep
-from magsea.api.schemas.common import errors
+from magsea.api.schemas.common import Id, errors
 from magsea.api.schemas.designs import (
     RequirementSetCreate,
     RequirementSetOut,
@@ -40,7 +40,7 @@ def list_requirement_sets(session: SessionDep) -> list[RequirementSetOut]:
     summary="Get one requirement set",
     responses=errors(404),
 )
-def get_requirement_set(requirement_set_id: int, session: SessionDep) -> RequirementSetOut:
+def get_requirement_set(requirement_set_id: Id, session: SessionDep) -> RequirementSetOut:
     """Return one requirement set."""
     record = repo.get_requirement_set(session, requirement_set_id=requirement_set_id)
     return requirement_set_out(record)
@@ -66,7 +66,7 @@ def create_requirement_set(body: RequirementSetCreate, session: SessionDep) -> R
     responses=errors(401, 404, 409, 422),
 )
 def update_requirement_set(
-    requirement_set_id: int, body: RequirementSetCreate, session: SessionDep
+    requirement_set_id: Id, body: RequirementSetCreate, session: SessionDep
 ) -> RequirementSetOut:
     """Replace the name, notes and requirements of a stored set."""
     record = repo.update_requirement_set(
@@ -85,7 +85,7 @@ def update_requirement_set(
     summary="Delete a requirement set (refused while a design uses it)",
     responses=errors(401, 404, 409),
 )
-def delete_requirement_set(requirement_set_id: int, session: SessionDep) -> Response:
+def delete_requirement_set(requirement_set_id: Id, session: SessionDep) -> Response:
     """Delete a requirement set no design uses."""
     repo.delete_requirement_set(session, requirement_set_id=requirement_set_id)
     return Response(status_code=204)

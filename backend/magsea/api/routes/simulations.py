@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 from magsea.api.deps import JobsDep, SessionDep, SettingsDep
 from magsea.api.jobs import JobContext, Store
 from magsea.api.routes.sweeps import watch_job
-from magsea.api.schemas.common import Accepted, errors
+from magsea.api.schemas.common import Accepted, Id, errors
 from magsea.api.schemas.simulations import (
     SimulationCreate,
     SimulationOut,
@@ -32,7 +32,7 @@ def _out(record: Any) -> SimulationOut:
     )
 
 
-def _work(run_id: int, setup: SimulationSetup, body: SimulationCreate) -> Any:
+def _work(run_id: Id, setup: SimulationSetup, body: SimulationCreate) -> Any:
     def work(ctx: JobContext) -> Store:
         ctx.progress(0.0)
         result = run_simulation(setup, body)
@@ -109,7 +109,7 @@ def list_simulations(session: SessionDep) -> list[SimulationSummary]:
     summary="A simulation run: status, inputs and result",
     responses=errors(404),
 )
-def get_simulation(run_id: int, session: SessionDep) -> SimulationOut:
+def get_simulation(run_id: Id, session: SessionDep) -> SimulationOut:
     """Return a stored run with its inputs and result."""
     return _out(repo.get_simulation_run(session, run_id=run_id))
 
@@ -122,7 +122,7 @@ def get_simulation(run_id: int, session: SessionDep) -> SimulationOut:
     responses={202: {"model": Accepted, "description": "Started as a job"}} | errors(401, 404, 422),
 )
 def repeat_simulation(
-    run_id: int,
+    run_id: Id,
     session: SessionDep,
     jobs: JobsDep,
     settings: SettingsDep,
@@ -144,7 +144,7 @@ def repeat_simulation(
     summary="Cancel a queued or running simulation, or delete a finished one",
     responses={204: {"description": "Deleted"}} | errors(401, 404),
 )
-def delete_simulation(run_id: int, session: SessionDep, jobs: JobsDep) -> Response:
+def delete_simulation(run_id: Id, session: SessionDep, jobs: JobsDep) -> Response:
     """Cancel an active run (202; a running integration finishes but is discarded) or
     delete a finished one (204)."""
     record = repo.get_simulation_run(session, run_id=run_id)
@@ -157,6 +157,6 @@ def delete_simulation(run_id: int, session: SessionDep, jobs: JobsDep) -> Respon
 
 
 @router.websocket("/simulations/{run_id}/progress")
-async def simulation_progress(websocket: WebSocket, run_id: int) -> None:
+async def simulation_progress(websocket: WebSocket, run_id: Id) -> None:
     """Push ``{id, kind, status, progress, error}`` until the run is final."""
     await watch_job(websocket, "simulation", run_id)

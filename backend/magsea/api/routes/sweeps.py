@@ -13,7 +13,7 @@ from starlette.concurrency import run_in_threadpool
 from magsea.api.deps import JobsDep, SessionDep, SettingsDep, get_context
 from magsea.api.evaluate import build_design, requirement_set
 from magsea.api.jobs import JobContext, Store
-from magsea.api.schemas.common import Accepted, errors
+from magsea.api.schemas.common import Accepted, Id, errors
 from magsea.api.schemas.sweeps import SweepCreate, SweepOut, SweepSummary, sweep_summary
 from magsea.core.sweep import AXES, SweepSpec, run_sweep, sweep_from_dict
 from magsea.db import repo
@@ -70,7 +70,7 @@ def _spec(session: Session, body: SweepCreate, max_designs: int) -> tuple[SweepS
     return spec, {"base": base.to_dict(), "sweep": sweep}
 
 
-def _sweep_work(sweep_id: int, spec: SweepSpec) -> Any:
+def _sweep_work(sweep_id: Id, spec: SweepSpec) -> Any:
     def work(ctx: JobContext) -> Store:
         result = run_sweep(spec, progress=ctx.progress, cancel=ctx.cancelled)
         rows = [{k: _plain(v) for k, v in row.items()} for row in result.rows]
@@ -121,7 +121,7 @@ def list_sweeps(session: SessionDep) -> list[SweepSummary]:
     responses=errors(404, 422),
 )
 def get_sweep(
-    sweep_id: int,
+    sweep_id: Id,
     session: SessionDep,
     offset: int = Query(default=0, ge=0, le=2_000_000),
     limit: int = Query(default=100, ge=1, le=1000),
@@ -146,7 +146,7 @@ def get_sweep(
     summary="Cancel a running sweep, or delete a finished one",
     responses={204: {"description": "Deleted"}} | errors(401, 404),
 )
-def delete_sweep(sweep_id: int, session: SessionDep, jobs: JobsDep) -> Response:
+def delete_sweep(sweep_id: Id, session: SessionDep, jobs: JobsDep) -> Response:
     """Cancel a queued or running sweep (202, rows so far are dropped); delete a finished
     one with its rows (204)."""
     record = repo.get_sweep(session, sweep_id=sweep_id)
@@ -159,7 +159,7 @@ def delete_sweep(sweep_id: int, session: SessionDep, jobs: JobsDep) -> Response:
 
 
 @router.websocket("/sweeps/{sweep_id}/progress")
-async def sweep_progress(websocket: WebSocket, sweep_id: int) -> None:
+async def sweep_progress(websocket: WebSocket, sweep_id: Id) -> None:
     """Push ``{id, kind, status, progress, error}`` until the sweep is final."""
     await watch_job(websocket, "sweep", sweep_id)
 

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
+from fastapi import Path
 from pydantic import BaseModel, ConfigDict, Field
+
+#: Largest id a database integer column holds.
+MAX_ID = 2**63 - 1
+#: A stored object's id in a path.
+Id = Annotated[int, Path(ge=1, le=MAX_ID, description="Id of the stored object.")]
 
 
 class StrictModel(BaseModel):

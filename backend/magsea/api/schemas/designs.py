@@ -7,7 +7,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from magsea.api.schemas.common import StrictModel
+from magsea.api.schemas.common import MAX_ID, StrictModel
 from magsea.api.schemas.element import DesignSource, RequirementIn
 
 
@@ -16,7 +16,9 @@ class DesignCreate(DesignSource):
 
     name: str = Field(min_length=1, max_length=200)
     notes: str = Field(default="", max_length=10000)
-    requirement_set_id: int | None = Field(default=None, description="Requirement set to use.")
+    requirement_set_id: int | None = Field(
+        default=None, ge=1, le=MAX_ID, description="Requirement set to use."
+    )
 
     model_config = ConfigDict(
         json_schema_extra={

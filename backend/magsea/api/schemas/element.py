@@ -7,7 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from magsea.api.schemas.common import StrictModel
+from magsea.api.schemas.common import MAX_ID, StrictModel
 from magsea.api.schemas.magnets import ForceCurveIn
 
 PRESET_EXAMPLE = {"preset": "okken2021-prototype", "design": {"outer_radius_m": 0.065}}
@@ -55,7 +55,9 @@ class DesignSource(StrictModel):
         default=None, max_length=100, description="Built-in design, e.g. okken2021-prototype."
     )
     design: DesignIn | None = Field(default=None, description="Fields (overrides of the preset).")
-    magnet_id: int | None = Field(default=None, description="Stored force curve to use.")
+    magnet_id: int | None = Field(
+        default=None, ge=1, le=MAX_ID, description="Stored force curve to use."
+    )
 
 
 class RequirementIn(StrictModel):
@@ -80,7 +82,9 @@ class ElementCurveIn(DesignSource):
     points: int = Field(default=401, ge=3, le=5001, description="Deflection points.")
     method: Literal["default", "thesis"] = "default"
     fit_degree: int = Field(default=11, ge=1, le=25, description="Odd polynomial degree.")
-    requirement_set_id: int | None = Field(default=None, description="Stored requirement set.")
+    requirement_set_id: int | None = Field(
+        default=None, ge=1, le=MAX_ID, description="Stored requirement set."
+    )
     requirements: RequirementSetIn | None = Field(
         default=None, description="Inline requirement set (default Okken (2021) Table 2.2)."
     )

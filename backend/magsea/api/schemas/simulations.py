@@ -7,7 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from magsea.api.schemas.common import JobError, JobStatus, StrictModel
+from magsea.api.schemas.common import MAX_ID, JobError, JobStatus, StrictModel
 from magsea.api.schemas.control import ActuatorParamsIn
 from magsea.api.schemas.element import DesignIn
 
@@ -29,7 +29,9 @@ class SpringIn(StrictModel):
         default="okken2021-polynomial",
         description="The thesis' degree-11 polynomial, or the element model of the prototype.",
     )
-    design_id: int | None = Field(default=None, description="A stored design (source=design).")
+    design_id: int | None = Field(
+        default=None, ge=1, le=MAX_ID, description="A stored design (source=design)."
+    )
     design_preset: str | None = Field(
         default=None, max_length=100, description="A preset design (source=design)."
     )

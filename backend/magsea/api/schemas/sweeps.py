@@ -8,7 +8,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from magsea.api.schemas.common import JobError, JobStatus, StrictModel
+from magsea.api.schemas.common import MAX_ID, JobError, JobStatus, StrictModel
 from magsea.api.schemas.element import DesignSource, RequirementSetIn
 
 Arms = Annotated[int, Field(ge=1, le=64)]
@@ -63,7 +63,7 @@ class SweepCreate(DesignSource):
     points: int = Field(default=201, ge=3, le=2001, description="Deflection points per curve.")
     sizing: Literal["eq2", "fixed"] | None = None
     force_model: Literal["scaled", "physics"] = "scaled"
-    requirement_set_id: int | None = None
+    requirement_set_id: int | None = Field(default=None, ge=1, le=MAX_ID)
     requirements: RequirementSetIn | None = None
 
     model_config = ConfigDict(
