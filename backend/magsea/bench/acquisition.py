@@ -27,7 +27,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from sqlalchemy import insert, select
+from sqlalchemy import Connection, insert, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from magsea.bench.calibration import Calibration, DriftWatch, SpikeFilter
@@ -253,6 +253,9 @@ class Acquisition:
         self.stats = AcquisitionStats()
         self._last_id = 0
         self._started = False
+        self._stopping = False
+        self._engine = session_factory.kw["bind"]
+        self._conn: Connection | None = None
 
     # ------------------------------------------------------------- lifecycle
 
@@ -278,9 +281,11 @@ class Acquisition:
             self.emulator.close()
             self.emulator = None
         if self._writer is not None:
+            self._stopping = True
             self._queue.put(None)
-            self._writer.join(timeout=10.0)
+            self._writer.join(timeout=30.0)
             self._writer = None
+        self._stopping = False
         self._started = False
         with self._lock:
             subs = list(self._subscribers)
@@ -499,28 +504,45 @@ class Acquisition:
                 batch.append(nxt)
             if batch:
                 self._store(batch)
+        self._close_connection()
+
+    def _insert(self, rows: list[dict[str, Any]]) -> list[int]:
+        """INSERT a batch on the writer's own connection and COMMIT; return the ids."""
+        if self._conn is None:
+            self._conn = self._engine.connect()
+        table = BenchReading.__table__
+        result = self._conn.execute(
+            insert(table).returning(table.c.id, sort_by_parameter_order=True), rows
+        )
+        ids = list(result.scalars().all())
+        self._conn.commit()
+        return ids
+
+    def _close_connection(self) -> None:
+        conn, self._conn = self._conn, None
+        if conn is not None:
+            with contextlib.suppress(Exception):
+                conn.rollback()
+            with contextlib.suppress(Exception):
+                conn.close()
 
     def _store(self, batch: list[tuple[dict[str, Any], float]]) -> None:
         rows = [r for r, _ in batch]
-        for attempt in range(3):
+        attempt = 0
+        while True:
             try:
-                with self._factory() as session:
-                    ids = session.scalars(
-                        insert(BenchReading).returning(
-                            BenchReading.id, sort_by_parameter_order=True
-                        ),
-                        rows,
-                    ).all()
-                    session.commit()
+                ids = self._insert(rows)
                 break
-            except Exception as exc:  # the database is locked or gone: retry, then report
+            except Exception as exc:  # the database is locked or gone: keep the lines, retry
+                self._close_connection()
+                attempt += 1
                 self.stats.store_errors += 1
                 self.stats.last_error = f"{exc.__class__.__name__}: {exc}"
-                log.warning("storing %d bench lines failed: %s", len(rows), exc)
-                time.sleep(0.05 * (attempt + 1))
-        else:
-            log.error("dropping %d bench lines after 3 failed writes", len(rows))
-            return
+                log.warning("storing %d bench lines failed (try %d): %s", len(rows), attempt, exc)
+                if self._stopping and attempt >= 5:
+                    log.error("giving up on %d bench lines at shutdown", len(rows))
+                    return
+                time.sleep(min(0.05 * attempt, 1.0))
         for row, rid in zip(rows, ids, strict=True):
             row["id"] = rid
         self._last_id = ids[-1]
