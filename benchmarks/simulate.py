@@ -3,8 +3,9 @@
 Prints, in one run on this machine:
 - the compute time of a 100 s torque-tracking sweep (1 Hz .. 1 kHz, log sweep,
   9 Nm offset, 1 Nm amplitude) on the non-linear plant (the Okken (2021) prototype's
-  modelled spring) with the gain-scheduled LQR, at the step size the simulator chooses
-  (about 9 us), after warm-up (JIT cache loaded); best of 3;
+  modelled spring) with the gain-scheduled LQR, at a 10 us step and at the step the
+  simulator chooses (about 8.8 us), after warm-up (JIT cache loaded); best of 3, as wall
+  time and as CPU time of the thread (the latter is not inflated by other load);
 - the named baseline: scipy ``solve_ivp`` (LSODA, rtol 1e-6, max_step 20 us) on the same
   closed loop (``magsea.core.simulate.reference_rhs``) over a 0.2 s window, scaled to
   100 s, and the ratio baseline / compiled;
@@ -30,7 +31,7 @@ from scipy.integrate import solve_ivp
 from magsea.core.actuator import Plant
 from magsea.core.control import Controller
 from magsea.core.paper import prototype_spring, run_paper
-from magsea.core.simulate import Scenario, reference_rhs, simulate
+from magsea.core.simulate import Scenario, SimulationResult, reference_rhs, simulate
 
 
 def main() -> None:
@@ -48,23 +49,25 @@ def main() -> None:
     simulate(plant, ctrl, Scenario("tracking", offset_nm=9.0, duration_s=0.01), estimate=False)
     warm = time.perf_counter() - t0
 
-    best_kernel = best_wall = best_cpu = float("inf")
-    res = None
-    for _ in range(3):
-        t0 = time.perf_counter()
-        c0 = time.thread_time()
-        res = simulate(plant, ctrl, sweep, warn=False)
-        best_cpu = min(best_cpu, time.thread_time() - c0)
-        best_wall = min(best_wall, time.perf_counter() - t0)
-        best_kernel = min(best_kernel, res.compute_time_s)
-    assert res is not None
-    kernel = Scenario("tracking", offset_nm=9.0, amplitude_nm=1.0, f0_hz=1.0, f1_hz=1000.0,
-                      duration_s=100.0)  # fmt: skip
-    best_kernel_cpu = float("inf")
-    for _ in range(3):
-        c0 = time.thread_time()
-        simulate(plant, ctrl, kernel, warn=False, estimate=False)
-        best_kernel_cpu = min(best_kernel_cpu, time.thread_time() - c0)
+    def timed(dt_s: float | None) -> tuple[float, float, float, float, SimulationResult]:
+        """Best of 3: loop wall, loop CPU, simulate() wall, simulate() CPU, last result."""
+        best = [float("inf")] * 4
+        res = None
+        for _ in range(3):
+            t0, c0 = time.perf_counter(), time.thread_time()
+            res = simulate(plant, ctrl, sweep, dt_s=dt_s, warn=False, estimate=False)
+            loop_cpu = time.thread_time() - c0
+            best[0] = min(best[0], res.compute_time_s)
+            best[1] = min(best[1], loop_cpu)
+            t0, c0 = time.perf_counter(), time.thread_time()
+            simulate(plant, ctrl, sweep, dt_s=dt_s, warn=False)
+            best[2] = min(best[2], time.perf_counter() - t0)
+            best[3] = min(best[3], time.thread_time() - c0)
+        assert res is not None
+        return best[0], best[1], best[2], best[3], res
+
+    k10, c10, w10, wc10, res10 = timed(10e-6)
+    best_kernel, best_kernel_cpu, best_wall, best_cpu, res = timed(None)
 
     window = 0.2
     short = Scenario("tracking", offset_nm=9.0, amplitude_nm=1.0, f0_hz=1.0, f1_hz=1000.0,
@@ -86,18 +89,21 @@ def main() -> None:
     err = float(np.max(np.abs(tau_ref - res.series["torque_nm"][: t.size])))
 
     print("simulate: 100 s torque-tracking sweep, non-linear plant, gain-scheduled LQR")
-    print(f"  step size                      {res.dt_s * 1e6:.3f} us ({res.steps:,} RK4 steps)")
     print(f"  warm-up (JIT load/compile)     {warm:.2f} s")
-    print(f"  compiled loop, best of 3       {best_kernel:.3f} s wall  (target <= 1 s)")
-    print(f"  same, CPU time of the thread   {best_kernel_cpu:.3f} s (not slowed by other load)")
-    print(f"  simulate() incl. estimation    {best_wall:.3f} s wall, {best_cpu:.3f} s CPU")
     print(f"  machine load average (1 min)   {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
-    print(f"  bandwidth at 9 Nm              {res.metrics['bandwidth_hz']:.1f} Hz")
+    print(f"  at 10 us ({res10.steps:,} RK4 steps), best of 3:")
+    print(f"    compiled loop                {k10:.3f} s wall, {c10:.3f} s CPU  (target <= 1 s)")
+    print(f"    simulate() with estimation   {w10:.3f} s wall, {wc10:.3f} s CPU")
+    print(f"  at the automatic step {res.dt_s * 1e6:.3f} us ({res.steps:,} steps), best of 3:")
+    print(f"    compiled loop                {best_kernel:.3f} s wall, {best_kernel_cpu:.3f} s CPU")
+    print(f"    simulate() with estimation   {best_wall:.3f} s wall, {best_cpu:.3f} s CPU")
+    bw = simulate(plant, ctrl, sweep, warn=False).metrics["bandwidth_hz"]
+    print(f"  bandwidth at 9 Nm              {bw:.1f} Hz")
     print(f"baseline: solve_ivp LSODA rtol 1e-6 max_step 20 us, {window} s window")
     print(f"  window                         {lsoda:.2f} s ({ref.nfev} evaluations)")
     print(f"  scaled to 100 s                {lsoda_100:.0f} s")
-    print(f"  ratio baseline / compiled      {lsoda_100 / best_kernel:.0f}x  (target >= 300x)")
-    print(f"  ratio, CPU time                {lsoda_cpu * 100.0 / window / best_kernel_cpu:.0f}x")
+    print(f"  ratio baseline / compiled      {lsoda_100 / k10:.0f}x wall (10 us)  (target >= 300x)")
+    print(f"  ratio, CPU time                {lsoda_cpu * 100.0 / window / c10:.0f}x (10 us)")
     print(f"  max |torque difference|        {err:.2e} Nm over the window")
 
     if not args.skip_paper:
