@@ -189,10 +189,13 @@ $("import-form").addEventListener("submit", async (event) => {
   const file = $("import-file").files[0];
   try {
     const csv = file ? await file.text() : "";
-    const created = await api.post("/api/sessions/import", { csv, name: $("import-name").value || (file ? file.name : ""), element_label: $("import-element").value });
-    $("import-status").textContent = `Imported as session #${created.id} with ${created.points.length} points.`;
+    const body = { csv, name: $("import-name").value || (file ? file.name : ""), element_label: $("import-element").value };
+    const protocol = $("import-protocol").value.split(/[,;\s]+/).filter(Boolean).map(Number);
+    if (protocol.length) body.protocol_deg = protocol;
+    const created = await api.post("/api/sessions/import", body);
     await loadSessions();
     await select(created.id);
+    $("import-status").textContent = `Imported as session #${created.id} with ${created.points.length} points.`;
   } catch (err) {
     showError(err, form);
   }

@@ -236,32 +236,49 @@ def _watch(page: object, console: Console) -> None:
     page.on("pageerror", lambda exc: console.errors.append(f"pageerror: {exc}"))
 
 
+def _shared_context(browser: object, server: Server, **options: object) -> Iterator[object]:
+    # One context per viewport for the whole session: its HTTP cache keeps plotly.js
+    # (4.8 MB) parsed and cached after the first page, which makes later pages fast.
+    context = browser.new_context(base_url=server.url, **options)
+    context.set_default_timeout(15_000)
+    try:
+        yield context
+    finally:
+        context.close()
+
+
+@pytest.fixture(scope="session")
+def desktop_context(browser: object, server: Server) -> Iterator[object]:
+    """The browser context at 1280x800."""
+    yield from _shared_context(browser, server, viewport=DESKTOP)
+
+
+@pytest.fixture(scope="session")
+def tablet_context(browser: object, server: Server) -> Iterator[object]:
+    """The browser context at tablet size, 820x1180, with touch."""
+    yield from _shared_context(browser, server, viewport=TABLET, has_touch=True)
+
+
+def _page_in(context: object, console: Console) -> Iterator[object]:
+    pg = context.new_page()
+    _watch(pg, console)
+    try:
+        yield pg
+    finally:
+        pg.close()
+    assert console.unexpected() == [], "errors in the browser console"
+
+
 @pytest.fixture
-def page(browser: object, server: Server, console: Console) -> Iterator[object]:
+def page(desktop_context: object, console: Console) -> Iterator[object]:
     """A fresh desktop-sized (1280x800) page on the app; fails on unexpected console errors."""
-    context = browser.new_context(viewport=DESKTOP, base_url=server.url)
-    context.set_default_timeout(15_000)
-    pg = context.new_page()
-    _watch(pg, console)
-    try:
-        yield pg
-    finally:
-        context.close()
-    assert console.unexpected() == [], "errors in the browser console"
+    yield from _page_in(desktop_context, console)
 
 
 @pytest.fixture
-def tablet_page(browser: object, server: Server, console: Console) -> Iterator[object]:
+def tablet_page(tablet_context: object, console: Console) -> Iterator[object]:
     """A fresh tablet-sized (820x1180) page on the app; fails on unexpected console errors."""
-    context = browser.new_context(viewport=TABLET, base_url=server.url, has_touch=True)
-    context.set_default_timeout(15_000)
-    pg = context.new_page()
-    _watch(pg, console)
-    try:
-        yield pg
-    finally:
-        context.close()
-    assert console.unexpected() == [], "errors in the browser console"
+    yield from _page_in(tablet_context, console)
 
 
 class Ui:

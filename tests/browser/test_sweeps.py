@@ -78,16 +78,16 @@ def test_sweep_progress_results_and_open_design(page, ui, server) -> None:
 
 def test_sweep_cancel(page, server) -> None:
     page.goto("/sweeps.html")
-    # Magpylib curves for 40 magnet sizes: long enough to cancel while it runs.
-    page.select_option("#force-model", "physics")
-    page.fill("input[name=n_arms]", "3")
-    _set_range(page, "free_travel_rad", "10", "10", "1")
-    _set_range(page, "outer_radius_m", "40", "79", "40")
-    page.wait_for_selector("#design-count:text('40 designs')")
+    # 20,000 designs (the server's limit) take a couple of seconds: cancel while it runs.
+    page.fill("input[name=n_arms]", "2, 3, 4, 5, 6, 7, 8, 9")
+    _set_range(page, "free_travel_rad", "4", "13.8", "50")
+    _set_range(page, "outer_radius_m", "40", "79.2", "50")
+    page.wait_for_selector("#design-count:text('20000 designs')")
     page.click("#start")
     page.wait_for_selector("#cancel:not([disabled])")
     page.click("#cancel")
     page.wait_for_selector("#progress-text:text('cancelled')")
     sweeps = server.api("GET", "/api/sweeps")
     assert sweeps[0]["status"] == "cancelled"
+    assert sweeps[0]["n_rows"] == 0  # rows of a cancelled sweep are dropped
     assert page.locator("#start").is_enabled()

@@ -1,0 +1,53 @@
+"""Every page at 1280x800 and at tablet width: loads without console errors, shares the
+navigation, labels every control, does not scroll sideways; screenshots of each."""
+
+from __future__ import annotations
+
+import pytest
+
+pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
+
+PAGES = {
+    "/": "index",
+    "/design.html": "design",
+    "/magnets.html": "magnets",
+    "/sweeps.html": "sweeps",
+    "/control.html": "control",
+    "/simulation.html": "simulation",
+    "/bench.html": "bench",
+    "/sessions.html": "sessions",
+}
+
+# Controls without a visible <label> around them nor an aria-label.
+UNLABELLED = """() => Array.from(document.querySelectorAll('input, select, textarea'))
+    .filter((c) => c.type !== 'hidden' && !c.closest('[hidden]'))
+    .filter((c) => c.labels.length === 0 && !c.getAttribute('aria-label'))
+    .map((c) => c.outerHTML.slice(0, 120))"""
+
+
+def _check(page, path: str) -> None:
+    page.goto(path)
+    page.wait_for_selector("#health:text('server: ok')")
+    nav = page.locator(".site-header nav a")
+    assert nav.count() == len(PAGES)
+    assert page.locator(".site-header nav a[aria-current=page]").get_attribute("href") == path
+    assert page.evaluate(UNLABELLED) == []
+    width = page.viewport_size["width"]
+    assert page.evaluate("document.documentElement.scrollWidth") <= width
+
+
+@pytest.mark.parametrize("path", list(PAGES))
+def test_page_at_desktop_and_tablet_width(page, tablet_page, ui, path) -> None:
+    # The flow tests save each page's 1280x800 screenshot after its main flow.
+    _check(page, path)
+    _check(tablet_page, path)
+    ui.screenshot(tablet_page, f"{PAGES[path]}-tablet-820x1180")
+
+
+def test_overview_counts_what_is_stored(page, ui, server) -> None:
+    page.goto("/")
+    page.wait_for_selector('[data-count="magnets"]:text("force-curve datasets")')
+    n = len(server.api("GET", "/api/magnets"))
+    assert page.inner_text('[data-count="magnets"]') == f"{n} force-curve datasets"
+    page.wait_for_selector('[data-count="bench"]:text("connected")')
+    ui.screenshot(page, "index-1280")
