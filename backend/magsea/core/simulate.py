@@ -34,6 +34,7 @@ from magsea.core.control import (
     Controller,
     ScheduleRangeWarning,
     _closed_form_gains,
+    _loop_poles,
     closed_loop,
     lqr_gains,
 )
@@ -665,17 +666,14 @@ def choose_step(plant: Plant, controller: Controller, scenario: Scenario) -> flo
         ks = np.asarray(plant.spring.stiffness_nm_per_rad(defl))
         k_est = np.asarray(setup.model.stiffness_nm_per_rad(defl))
     n1, n2 = _gains_at(setup, plant, k_est)
-    dt = math.inf
-    for kp, a, b in zip(ks, np.atleast_1d(n1), np.atleast_1d(n2), strict=True):
-        poles = closed_loop(float(max(kp, 1e-9)), float(a), float(b), 0.0, plant.params).poles()
-        for pole in np.atleast_1d(poles):
-            size = abs(complex(pole))
-            if size == 0:
-                continue
-            oscillatory = abs(complex(pole).imag) > 1e-9 * size
-            dt = min(dt, (ACCURACY if oscillatory else REAL_POLE_ACCURACY) / size)
-    if not math.isfinite(dt):
-        dt = 1e-5
+    poles = _loop_poles(
+        np.maximum(ks, 1e-9), np.broadcast_to(n1, ks.shape), np.broadcast_to(n2, ks.shape),
+        plant.params,
+    ).ravel()  # fmt: skip
+    size = np.abs(poles)
+    keep = size > 0
+    limit = np.where(np.abs(poles.imag) > 1e-9 * size, ACCURACY, REAL_POLE_ACCURACY)
+    dt = float(np.min(limit[keep] / size[keep])) if np.any(keep) else 1e-5
     if scenario.kind != "step":
         dt = min(dt, 1.0 / (50.0 * scenario.f1_hz))
     if controller.sample_rate_hz is not None:
