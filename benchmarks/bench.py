@@ -21,6 +21,7 @@ import argparse
 import asyncio
 import json
 import multiprocessing as mp
+import os
 import socket
 import sys
 import tempfile
@@ -165,7 +166,8 @@ def main() -> int:
 
     print(
         f"bench: {args.rate:g} lines/s for {args.seconds:g} s, {args.clients} websocket "
-        f"clients, SQLite (WAL), {mp.cpu_count()} cores",
+        f"clients, SQLite (WAL), {mp.cpu_count()} cores, load average "
+        f"{os.getloadavg()[0]:.1f} at the start",
         flush=True,
     )
     ctx = mp.get_context("spawn")
@@ -262,6 +264,7 @@ def main() -> int:
         f"writer capacity: one commit per line (baseline) {naive:.0f} lines/s; "
         f"batched writer {batched:.0f} lines/s; ratio {batched / naive:.1f}x"
     )
+    print(f"load average at the end: {os.getloadavg()[0]:.1f} (other processes share the cores)")
     ok = lost == 0 and pct(lat, 99) <= 20.0
     print("targets met" if ok else "targets NOT met")
     return 0

@@ -380,3 +380,29 @@ def test_websocket_fan_out_and_a_stalled_client(make_server: MakeServer) -> None
         )
     )
     assert status["store_errors"] == 0 and status["lines_stored"] > 2000
+
+
+def test_a_session_can_be_re_evaluated_with_another_calibration(make_server: MakeServer) -> None:
+    srv = make_server()
+    c = srv.client()
+    sid = c.post("/api/sessions", json={"element_label": "proto", "calibration_id": None}).json()[
+        "id"
+    ]
+    c.post("/api/bench/emulator/deflection", json={"deflection_deg": 0})
+    point = c.post(f"/api/sessions/{sid}/capture", json={"press_emulator": True}).json()["captured"]
+    assert point["torque_nm"] == pytest.approx(point["firmware_torque_nm"], abs=1e-3)
+    run = {"points": [{"counts": 0, "torque_nm": 0.0}, {"counts": 100_000, "torque_nm": 2.0}]}
+    cal = c.post("/api/bench/calibrations", json={"name": "2 Nm per 1e5", "runs": [run]}).json()
+    s = c.patch(f"/api/sessions/{sid}", json={"calibration_id": cal["id"]}).json()
+    assert s["calibration_id"] == cal["id"]
+    assert s["points"][0]["torque_nm"] == pytest.approx(2e-5 * point["counts"], rel=1e-9)
+    # With a longer arm the same counts mean more torque (Eq 6.1).
+    s = c.patch(
+        f"/api/sessions/{sid}",
+        json={"geometry": {"total_length_m": 0.3, "sensor_distance_m": 0.15}},
+    ).json()
+    assert s["points"][0]["torque_nm"] == pytest.approx(4e-5 * point["counts"], rel=1e-9)
+    s = c.patch(f"/api/sessions/{sid}", json={"use_firmware_calibration": True}).json()
+    assert s["calibration_id"] is None
+    r = c.delete(f"/api/bench/calibrations/{cal['id']}")
+    assert r.status_code == 204

@@ -10,6 +10,7 @@ code path as a real board. The emulator's behaviour comes from :class:`BenchOpti
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
@@ -23,6 +24,12 @@ from magsea.bench.source import Backoff, PortLister, system_ports
 from magsea.errors import input_error
 
 SERVICE_NAME = "bench"
+
+#: Interpreter thread switch interval while the bench runs. The line path crosses three
+#: threads (serial reader, database writer, event loop); with CPython's default 5 ms a
+#: hand-over can wait that long behind a busy thread, 1 ms keeps the read-to-send
+#: latency of a reading in the low milliseconds.
+SWITCH_INTERVAL_S = 0.001
 
 
 @dataclass
@@ -84,6 +91,8 @@ async def lifespan(app: Any, context: Any) -> AsyncIterator[Acquisition]:
     """Start the acquisition (and connect to the emulator or the configured device)."""
     options = context.services.get("bench_options") or BenchOptions.from_env()
     acq = build_acquisition(context, options)
+    previous_interval = sys.getswitchinterval()
+    sys.setswitchinterval(min(previous_interval, SWITCH_INTERVAL_S))
     await run_in_threadpool(acq.start)
     context.services[SERVICE_NAME] = acq
     try:
@@ -97,3 +106,4 @@ async def lifespan(app: Any, context: Any) -> AsyncIterator[Acquisition]:
     finally:
         await run_in_threadpool(acq.stop)
         context.services.pop(SERVICE_NAME, None)
+        sys.setswitchinterval(previous_interval)
