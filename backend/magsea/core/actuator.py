@@ -143,7 +143,13 @@ class ActuatorParams:
 
 
 def check_stiffness(k: Any, field_name: str = "stiffness_nm_per_rad") -> float:
-    """Return ``k`` as a float, or raise :class:`ControlError` unless finite and > 0."""
+    """Return ``k`` as a float, or raise :class:`ControlError` unless finite and > 0.
+
+    Examples
+    --------
+    >>> check_stiffness("30")
+    30.0
+    """
     try:
         value = float(k)
     except (TypeError, ValueError):
@@ -529,6 +535,17 @@ def element_spring(design: Any, *, points: int = 401) -> Spring:
         The element design.
     points : int
         Number of model points over the free travel.
+
+    Returns
+    -------
+    Spring
+
+    Examples
+    --------
+    >>> from magsea.core.presets import get_preset
+    >>> s = element_spring(get_preset("okken2021-prototype"))
+    >>> round(s.stiffness_nm_per_rad(0.0), 1), s.source
+    (31.7, 'element')
     """
     from magsea.core import element  # the element model is optional for this module
 

@@ -228,7 +228,27 @@ def linear_loop_analysis(
 ) -> tuple[dict[str, float | None], dict[str, list[float]], float | None, float | None]:
     """Step metrics, Bode data and -3 dB bandwidth of a linear closed loop.
 
-    ``sys`` is a :func:`closed_loop` system. The step is ``step_size_nm`` from 0.
+    Parameters
+    ----------
+    sys : control.StateSpace
+        A :func:`closed_loop` system (outputs torque and current).
+    step_size_nm : float
+        Size of the analysed step from 0, in Nm.
+    bode_points : int
+        Frequencies of the Bode data.
+
+    Returns
+    -------
+    (dict, dict, float or None, float or None)
+        Step metrics, Bode data (``frequency_hz``, ``magnitude_db``, ``phase_deg``),
+        -3 dB bandwidth in Hz and the phase there in degrees.
+
+    Examples
+    --------
+    >>> r = lqr(300.0, analyse=False)
+    >>> step, bode, bw, ph = linear_loop_analysis(closed_loop(300.0, r.n1, r.n2, r.n_ff))
+    >>> round(bw), round(ph)
+    (632, -74)
     """
     from magsea.core.response import step_metrics
 
@@ -343,7 +363,7 @@ class FractionFit:
     rms_rel_error: float
 
     def __call__(self, k: ArrayLike) -> Any:
-        """Evaluate the fit at stiffness ``k`` (Nm/rad)."""
+        """Evaluate the fit at stiffness ``k`` (Nm/rad), N2 in A s/Nm."""
         kk = np.asarray(k, dtype=float)
         return (self.a * kk + self.b) / (kk + self.c)
 

@@ -73,7 +73,13 @@ STEP_CASES: tuple[tuple[float, float], ...] = (
 
 
 def prototype_spring() -> Spring:
-    """The modelled spring of the Okken (2021) prototype (element model, 401 points)."""
+    """The modelled spring of the Okken (2021) prototype (element model, 401 points).
+
+    Examples
+    --------
+    >>> round(prototype_spring().torque_nm(np.radians(10.0)), 2)
+    11.38
+    """
     from magsea.core.presets import get_preset
 
     return element_spring(get_preset("okken2021-prototype"))

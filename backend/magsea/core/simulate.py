@@ -52,6 +52,7 @@ __all__ = [
     "Scenario",
     "SimulationResult",
     "choose_step",
+    "linear_closed_loop",
     "parse_plant",
     "parse_scenario",
     "reference_rhs",
@@ -1088,6 +1089,13 @@ def linear_closed_loop(plant: Plant, controller: Controller) -> Any:
     """The linear closed loop (``control.StateSpace``) of a linear plant and a controller.
 
     A scheduled controller on a linear plant uses its gains at the plant's stiffness.
+
+    Examples
+    --------
+    >>> from magsea.core.control import parse_controller
+    >>> sys = linear_closed_loop(Plant.linear(30.0), parse_controller("lqr:300"))
+    >>> bool(np.all(sys.poles().real < 0))
+    True
     """
     if plant.kind != "linear":
         raise input_error(
