@@ -43,13 +43,16 @@ def test_every_line_is_stored_with_raw_bytes_and_reason(migrated_engine: Engine)
         emu.set_deflection(3.0)
         emu.press()
         wait_until(lambda: acq.stats.readings_stored == 1)
+        emu.reset_board()
+        wait_until(lambda: acq.stats.lines_stored == 7)
+        assert acq.status()["board_resets"] == 1
     finally:
         acq.stop()
     factory = make_session_factory(migrated_engine)
     with factory() as s:
         rows = s.scalars(select(BenchReading).order_by(BenchReading.id)).all()
     kinds = [r.kind for r in rows]
-    assert kinds == ["rejected", "rejected", "reading"]
+    assert kinds == ["rejected", "rejected", "reading", "blank", "blank", "header", "columns"]
     assert rows[0].raw_bytes == b"\xfe\xff not text"
     assert "not ASCII" in (rows[0].reason or "")
     assert "expected 4" in (rows[1].reason or "")

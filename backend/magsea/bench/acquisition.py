@@ -169,6 +169,7 @@ class AcquisitionStats:
     rejected_stored: int = 0
     batches: int = 0
     store_errors: int = 0
+    board_resets: int = 0
     last_error: str | None = None
     pending: int = 0
     latencies_s: deque[float] = field(default_factory=lambda: deque(maxlen=100_000))
@@ -244,6 +245,7 @@ class Acquisition:
         self._port_name: str | None = None
         self._writer: threading.Thread | None = None
         self._lock = threading.Lock()
+        self._connect_lock = threading.Lock()
         self._subscribers: set[Subscriber] = set()
         self._collectors: set[Collector] = set()
         self._recent: deque[dict[str, Any]] = deque(maxlen=5000)
@@ -373,7 +375,11 @@ class Acquisition:
         elif port is not None:
             self._check_allowed(port, InputError)
         spec = PortSpec(path=port, identity=identity, baud=baud)
-        self.disconnect()
+        with self._connect_lock:
+            return self._connect(spec)
+
+    def _connect(self, spec: PortSpec) -> SourceStatus:
+        self._disconnect()
         source = SerialSource(
             spec,
             self._on_line,
@@ -399,6 +405,11 @@ class Acquisition:
         return self._emulator_config.identity
 
     def disconnect(self) -> None:
+        """Close the port (everything received so far is stored or queued for storage)."""
+        with self._connect_lock:
+            self._disconnect()
+
+    def _disconnect(self) -> None:
         with self._lock:
             source, self._source = self._source, None
         if source is not None:
@@ -428,6 +439,7 @@ class Acquisition:
         st["readings_stored"] = self.stats.readings_stored
         st["rejected_stored"] = self.stats.rejected_stored
         st["store_errors"] = self.stats.store_errors
+        st["board_resets"] = self.stats.board_resets
         st["pending"] = self._queue.qsize()
         st["subscribers"] = len(self._subscribers)
         st["drift"] = self.drift.status.to_dict()
@@ -482,6 +494,8 @@ class Acquisition:
             "reason": parsed.reason,
         }
         self.stats.lines_received += 1
+        if parsed.kind == "header":
+            self.stats.board_resets += 1
         self._queue.put((row, line.received_monotonic))
 
     def _write_loop(self) -> None:

@@ -151,6 +151,7 @@ class BoardEmulator:
         )
         self._rng = np.random.default_rng(self.config.seed)
         self._lock = threading.Lock()
+        self._write_lock = threading.Lock()
         self._deflection_rad = 0.0
         self._torque_nm = float(self._torque_function(0.0))
         self._presses: queue.Queue[int] = queue.Queue()
@@ -379,6 +380,10 @@ class BoardEmulator:
         Data for an unplugged board or a reader that stops reading is dropped and
         counted, as a USB serial bridge does.
         """
+        with self._write_lock:  # rows from the board loop and injected bytes never interleave
+            return self._write_locked(data)
+
+    def _write_locked(self, data: bytes) -> bool:
         deadline = time.monotonic() + self.config.write_timeout_s
         view = memoryview(data)
         while view:
