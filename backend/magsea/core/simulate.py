@@ -73,6 +73,7 @@ SERIES = (
     "motor_speed_rad_per_s",
 )
 MAX_STEPS = 200_000_000
+MAX_RECORD = 20_000_000  # recorded samples (11 channels of float64: 1.8 GB)
 ACCURACY = 0.05  # |lambda| * dt for oscillatory closed-loop poles
 REAL_POLE_ACCURACY = 0.25  # |lambda| * dt for real (non-oscillating, fast-decaying) poles
 
@@ -847,6 +848,13 @@ def simulate(
             "duration_s",
             f"need at most {MAX_STEPS} integrator steps (dt = {dt:.3g} s)",
             duration,
+        )
+    if n_steps // rec_every + 1 > MAX_RECORD:
+        raise input_error(
+            "record_rate_hz",
+            f"keep the record at most {MAX_RECORD} samples "
+            f"({n_steps // rec_every + 1} for {duration:g} s)",
+            record_rate_hz,
         )
     state0 = plant.equilibrium(scenario.initial_torque_nm)
     if plant.kind == "linear":
