@@ -143,3 +143,51 @@ def test_simulation_errors(make_server: Callable[..., ServerThread], check_error
         check_error(post({"spring": {"source": "design", "design_id": 77}}), 404)
         check_error(c.get("/api/simulations/77"), 404)
         assert c.get("/api/simulations").json() == []
+
+
+SMALL_PAPER = {
+    "step_cases_nm": [[0, 1]],
+    "tracking_offsets_nm": [0],
+    "transparency_setpoints_nm": [],
+    "sweep_duration_s": 0.5,
+    "step_duration_s": 0.01,
+}
+
+
+def test_paper_comparison_runs_as_a_job(server: ServerThread, client: httpx.Client) -> None:
+    response = client.post("/api/paper", json=SMALL_PAPER)
+    assert response.status_code == 202, response.text
+    run_id = response.json()["id"]
+    progress = []
+    with connect(f"{server.ws_url}/api/simulations/{run_id}/progress") as ws:
+        try:
+            while True:
+                message = json.loads(ws.recv(timeout=120))
+                progress.append(message["progress"])
+        except ConnectionClosed:
+            pass
+    assert progress[-1] == 1.0 and progress == sorted(progress)
+    deadline = time.monotonic() + 30
+    while (run := client.get(f"/api/simulations/{run_id}").json())["status"] != "done":
+        assert run["status"] in ("queued", "running") and time.monotonic() < deadline
+        time.sleep(0.05)
+    assert run["kind"] == "paper"
+    result = run["result"]
+    assert len(result["steps"]) == 9 and len(result["tracking"]) == 9  # 3 plants x 3 controllers
+    assert {r["controller"] for r in result["steps"]} == {"lqr:30", "lqr:300", "scheduled"}
+    assert result["lqr"]["low"]["n1"] == pytest.approx(8.73682, rel=1e-6)
+    assert run["inputs"]["sweep_duration_s"] == 0.5
+
+
+def test_paper_inputs_are_checked(
+    make_server: Callable[..., ServerThread], check_error: Callable
+) -> None:
+    server = make_server(max_simulation_steps=30_000)
+    with httpx.Client(base_url=server.url) as c:
+        error = check_error(c.post("/api/paper", json={}), 422, field="sweep_duration_s")
+        assert "30000" in error["message"]
+        check_error(c.post("/api/paper", json={**SMALL_PAPER, "f0_hz": 10, "f1_hz": 5}), 422,
+                    field="f1_hz")  # fmt: skip
+        check_error(c.post("/api/paper", json={**SMALL_PAPER, "step_cases_nm": [[1, 1]]}), 422,
+                    field="step_cases_nm.0")  # fmt: skip
+        assert c.get("/api/simulations").json() == []

@@ -142,7 +142,7 @@ def build_simulation(
     if steps > max_steps:
         raise input_error(
             "scenario.duration_s",
-            f"need at most {max_steps} integrator steps (MAGSEA_MAX_SIMULATION_STEPS; "
+            f"keep the run within {max_steps} integrator steps (MAGSEA_MAX_SIMULATION_STEPS; "
             f"dt = {dt:.3g} s gives {steps})",
             scenario.duration,
         )
@@ -153,28 +153,28 @@ def run_simulation(setup: SimulationSetup, body: SimulationCreate) -> dict[str, 
     """Simulate and return the JSON-ready result (series decimated to ``max_points``)."""
 
     def compute() -> Any:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ScheduleRangeWarning)
-            return simulate(
-                setup.plant,
-                setup.controller,
-                setup.scenario,
-                dt_s=body.dt_s,
-                record_rate_hz=body.record_rate_hz,
-            )
+        # warn=False: range notes go into the result's warnings, not the warnings module.
+        return simulate(
+            setup.plant,
+            setup.controller,
+            setup.scenario,
+            dt_s=body.dt_s,
+            record_rate_hz=body.record_rate_hz,
+            warn=False,
+        )
 
     result = numerically("simulation", compute)
-    return _plain(result.to_dict(max_points=body.max_points))
+    return plain(result.to_dict(max_points=body.max_points))
 
 
-def _plain(value: Any) -> Any:
+def plain(value: Any) -> Any:
     """Numpy scalars to Python, non-finite floats to None (JSON columns need plain data)."""
     if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
+        return {str(k): plain(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
+        return [plain(v) for v in value]
     if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
+        return plain(value.tolist())
     if isinstance(value, np.generic):
         value = value.item()
     if isinstance(value, float) and not math.isfinite(value):

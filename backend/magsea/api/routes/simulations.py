@@ -133,7 +133,7 @@ def repeat_simulation(
     if record.kind != "simulation":
         from magsea.api.routes.paper import start_paper
 
-        return start_paper(record.inputs, session, jobs, background)
+        return start_paper(record.inputs, session, jobs, background, settings)
     body = SimulationCreate.model_validate(record.inputs)
     return start_simulation(body, session, jobs, settings, background)
 

@@ -144,3 +144,40 @@ def run_summary(record: Any) -> dict[str, Any]:
         "started_at": record.started_at,
         "finished_at": record.finished_at,
     }
+
+
+class PaperCreate(StrictModel):
+    """The thesis comparison: 3 plants x 3 controllers x steps, tracking, transparency.
+
+    Defaults are the study of Okken (2021), §V (100 s sweeps from 1 Hz to 1 kHz).
+    """
+
+    low_k_nm_per_rad: float = Field(default=30.0, gt=0, le=1e5)
+    high_k_nm_per_rad: float = Field(default=300.0, gt=0, le=1e5)
+    step_cases_nm: list[tuple[float, float]] = Field(
+        default=[(0.0, 1.0), (4.5, 5.5), (9.0, 10.0), (0.0, 10.0), (10.0, 0.0)],
+        min_length=0,
+        max_length=10,
+        description="(tau0_nm, tau1_nm) pairs.",
+    )
+    step_duration_s: float = Field(default=0.02, gt=0, le=1.0)
+    tracking_offsets_nm: list[float] = Field(default=[0.0, 9.0], max_length=4)
+    transparency_setpoints_nm: list[float] = Field(default=[0.0, 9.0], max_length=4)
+    sweep_duration_s: float = Field(default=100.0, gt=0, le=1000)
+    f0_hz: float = Field(default=1.0, gt=0, le=20000)
+    f1_hz: float = Field(default=1000.0, gt=0, le=20000)
+    amplitude_nm: float = Field(default=1.0, gt=0, le=100)
+    load_velocity_amplitude_rad_per_s: float = Field(default=0.1, gt=0, le=100)
+    spring: SpringIn | None = Field(
+        default=None, description="Spring of the non-linear plant (default: the prototype's)."
+    )
+    params: ActuatorParamsIn = Field(default_factory=ActuatorParamsIn)
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {},
+                {"sweep_duration_s": 10, "tracking_offsets_nm": [0, 9]},
+            ]
+        }
+    )
