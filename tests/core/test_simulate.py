@@ -210,7 +210,12 @@ def test_parsers_and_validation():
     with pytest.raises(InputError, match="dt_s"):
         simulate(Plant.linear(30.0), Controller(), Scenario(), dt_s=1.0)
     with pytest.raises(InputError, match="record_rate_hz"):
-        simulate(Plant.linear(30.0), Controller(), parse_scenario("tracking:0"), record_rate_hz=1e6)
+        simulate(
+            Plant.linear(30.0),
+            Controller(),
+            Scenario("tracking", duration_s=1000.0),
+            record_rate_hz=1e6,
+        )
     with pytest.raises(ControlError, match="sample_rate_hz"):
         reference_rhs(Plant.linear(30.0), Controller(sample_rate_hz=1000.0), Scenario())
 
