@@ -609,12 +609,15 @@ class Controller:
     q1, q2, r : float
         LQR weights.
     sample_rate_hz : float, optional
-        Loop rate of a discrete-time controller (sample and zero-order hold of the
-        current); None for a continuous-time controller.
+        Loop rate of a discrete-time controller: the state is sampled and the current
+        held (zero-order hold) for one period, with the continuous-time LQR gains
+        (emulation design); None for a continuous-time controller.
     current_limit_a : float, optional
         Symmetric saturation of the commanded current.
     model_spring : Spring, optional
-        The spring model the scheduled controller uses to infer stiffness.
+        The spring model the scheduled controller uses to infer stiffness from the
+        measured deflection; None (default) uses the plant's own spring, so on a linear
+        plant the schedule sees that plant's stiffness (as in Okken (2021), Fig. 21).
 
     Examples
     --------
