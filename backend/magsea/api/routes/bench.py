@@ -23,7 +23,7 @@ from magsea.api.schemas.bench import (
     ReadingsOut,
     TareIn,
 )
-from magsea.api.schemas.common import errors
+from magsea.api.schemas.common import MAX_ID, Id, errors
 from magsea.bench.acquisition import Acquisition, reading_to_dict
 from magsea.bench.calibration import (
     ArmGeometry,
@@ -157,7 +157,9 @@ def status(acq: AcquisitionDep) -> dict[str, Any]:
 )
 def readings(
     session: SessionDep,
-    since: Annotated[int, Query(ge=0, description="Return readings with id > since.")] = 0,
+    since: Annotated[
+        int, Query(ge=0, le=MAX_ID, description="Return readings with id > since.")
+    ] = 0,
     limit: Annotated[int, Query(ge=1, le=10_000)] = 1000,
     include_rejected: bool = True,
 ) -> ReadingsOut:
@@ -279,7 +281,7 @@ def list_calibrations(session: SessionDep) -> list[dict[str, Any]]:
     summary="One calibration with its runs",
     responses=errors(404),
 )
-def get_calibration(calibration_id: int, session: SessionDep) -> dict[str, Any]:
+def get_calibration(calibration_id: Id, session: SessionDep) -> dict[str, Any]:
     """A calibration, its runs and its fit report."""
     return calibration_out(bench_repo.get_calibration(session, calibration_id=calibration_id))
 
@@ -329,7 +331,7 @@ def create_calibration(
     status_code=204,
     responses=errors(401, 404, 409),
 )
-def delete_calibration(calibration_id: int, session: SessionDep, acq: AcquisitionDep) -> None:
+def delete_calibration(calibration_id: Id, session: SessionDep, acq: AcquisitionDep) -> None:
     """Refused while a session uses it or it is the active calibration."""
     if acq.active_calibration.calibration_id == calibration_id:
         raise ConflictError(

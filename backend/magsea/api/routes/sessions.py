@@ -12,7 +12,7 @@ from starlette.concurrency import run_in_threadpool
 from magsea.api.deps import ContextDep, SessionDep
 from magsea.api.routes.bench import AcquisitionDep, _emulator, _row_of
 from magsea.api.schemas.bench import CaptureIn, CompareIn, ImportIn, SessionIn, SessionPatch
-from magsea.api.schemas.common import errors
+from magsea.api.schemas.common import Id, errors
 from magsea.bench.acquisition import reading_to_dict
 from magsea.bench.analysis import (
     MeasuredPoint,
@@ -171,7 +171,7 @@ def create_session(body: SessionIn, session: SessionDep, context: ContextDep) ->
 
 @router.get("/sessions/{session_id}", summary="One session with its points", responses=errors(404))
 def get_session(
-    session_id: int, session: SessionDep, include_discarded: bool = False
+    session_id: Id, session: SessionDep, include_discarded: bool = False
 ) -> dict[str, Any]:
     """The session, its points (optionally the undone ones) and the next position."""
     rec = bench_repo.get_bench_session(session, session_id=session_id)
@@ -183,7 +183,7 @@ def get_session(
     summary="Edit a session (notes, protocol, calibration, arm)",
     responses=errors(401, 404, 409, 422),
 )
-def patch_session(session_id: int, body: SessionPatch, session: SessionDep) -> dict[str, Any]:
+def patch_session(session_id: Id, body: SessionPatch, session: SessionDep) -> dict[str, Any]:
     """A new calibration or arm re-evaluates every point from its stored counts."""
     cal: Any = ...
     if body.use_firmware_calibration:
@@ -218,7 +218,7 @@ def patch_session(session_id: int, body: SessionPatch, session: SessionDep) -> d
     status_code=204,
     responses=errors(401, 404),
 )
-def delete_session(session_id: int, session: SessionDep) -> None:
+def delete_session(session_id: Id, session: SessionDep) -> None:
     """The bench readings behind the points are kept."""
     bench_repo.delete_bench_session(session, session_id=session_id)
 
@@ -232,7 +232,7 @@ def delete_session(session_id: int, session: SessionDep) -> None:
     responses=errors(401, 404, 409, 422, 503),
 )
 async def capture(
-    session_id: int, body: CaptureIn, context: ContextDep, acq: AcquisitionDep
+    session_id: Id, body: CaptureIn, context: ContextDep, acq: AcquisitionDep
 ) -> dict[str, Any]:
     """Button mode: the next firmware reading. Window mode: the spike-filtered mean of the
     readings streamed during the session's window. The point is stored with every
@@ -302,7 +302,7 @@ async def capture(
     summary="Undo the last captured point (it stays stored, marked discarded)",
     responses=errors(401, 404, 409),
 )
-def undo(session_id: int, session: SessionDep) -> dict[str, Any]:
+def undo(session_id: Id, session: SessionDep) -> dict[str, Any]:
     """The position becomes the next one to capture."""
     rec = bench_repo.get_bench_session(session, session_id=session_id)
     bench_repo.undo_last_point(session, bench_session=rec)
@@ -312,7 +312,7 @@ def undo(session_id: int, session: SessionDep) -> dict[str, Any]:
 @router.post(
     "/sessions/{session_id}/finish", summary="Finish a session", responses=errors(401, 404)
 )
-def finish(session_id: int, session: SessionDep) -> dict[str, Any]:
+def finish(session_id: Id, session: SessionDep) -> dict[str, Any]:
     """No more captures until it is reopened."""
     rec = bench_repo.get_bench_session(session, session_id=session_id)
     bench_repo.set_session_status(session, bench_session=rec, status="finished")
@@ -324,7 +324,7 @@ def finish(session_id: int, session: SessionDep) -> dict[str, Any]:
     summary="Reopen a finished session",
     responses=errors(401, 404),
 )
-def reopen(session_id: int, session: SessionDep) -> dict[str, Any]:
+def reopen(session_id: Id, session: SessionDep) -> dict[str, Any]:
     """Resume capturing."""
     rec = bench_repo.get_bench_session(session, session_id=session_id)
     bench_repo.set_session_status(session, bench_session=rec, status="open")
@@ -336,7 +336,7 @@ def reopen(session_id: int, session: SessionDep) -> dict[str, Any]:
     summary="The raw readings behind a point",
     responses=errors(404),
 )
-def point_readings(session_id: int, point_id: int, session: SessionDep) -> list[dict[str, Any]]:
+def point_readings(session_id: Id, point_id: Id, session: SessionDep) -> list[dict[str, Any]]:
     """Every stored line the point was computed from."""
     rec = bench_repo.get_bench_session(session, session_id=session_id)
     for p in rec.points:
@@ -358,7 +358,7 @@ def point_readings(session_id: int, point_id: int, session: SessionDep) -> list[
     responses=errors(404, 422),
 )
 def analysis(
-    session_id: int,
+    session_id: Id,
     session: SessionDep,
     degree: Annotated[int, Query(ge=1, le=25, description="Odd polynomial degree.")] = 11,
 ) -> dict[str, Any]:
@@ -404,7 +404,7 @@ def compare(body: CompareIn, session: SessionDep) -> dict[str, Any]:
     summary="The measured spring as points for a simulation's non-linear plant",
     responses=errors(404, 422),
 )
-def spring(session_id: int, session: SessionDep) -> dict[str, Any]:
+def spring(session_id: Id, session: SessionDep) -> dict[str, Any]:
     """Loading points sorted by deflection, plus the odd polynomial fit."""
     rec = bench_repo.get_bench_session(session, session_id=session_id)
     a = analyse_session(rec, with_model=False)
@@ -434,7 +434,7 @@ def spring(session_id: int, session: SessionDep) -> dict[str, Any]:
     responses=errors(404, 422),
 )
 def export(
-    session_id: int,
+    session_id: Id,
     session: SessionDep,
     format: Annotated[Literal["thesis", "csv", "json"], Query()] = "thesis",
 ) -> Response:

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field, model_validator
 
-from magsea.api.schemas.common import StrictModel
+from magsea.api.schemas.common import MAX_ID, StrictModel
 
 
 class ConnectIn(StrictModel):
@@ -58,7 +58,9 @@ class PlugIn(StrictModel):
 
 
 class ActiveCalibrationIn(StrictModel):
-    calibration_id: int | None = Field(description="A stored calibration, or null: the firmware's.")
+    calibration_id: int | None = Field(
+        ge=1, le=MAX_ID, description="A stored calibration, or null: the firmware's."
+    )
 
 
 class GeometryIn(StrictModel):
@@ -108,8 +110,8 @@ class SessionIn(StrictModel):
 
     name: str = Field(default="", max_length=200)
     element_label: str = Field(default="", max_length=200)
-    design_id: int | None = Field(default=None, ge=1)
-    calibration_id: int | Literal["active"] | None = Field(
+    design_id: int | None = Field(default=None, ge=1, le=MAX_ID)
+    calibration_id: Annotated[int, Field(ge=1, le=MAX_ID)] | Literal["active"] | None = Field(
         default="active", description="A stored calibration, null (firmware's) or 'active'."
     )
     geometry: GeometryIn = Field(default_factory=GeometryIn)
@@ -125,7 +127,7 @@ class SessionPatch(StrictModel):
     element_label: str | None = Field(default=None, max_length=200)
     notes: str | None = Field(default=None, max_length=20_000)
     protocol_deg: list[float] | None = Field(default=None, min_length=2, max_length=1000)
-    calibration_id: int | None = Field(default=None, ge=1)
+    calibration_id: int | None = Field(default=None, ge=1, le=MAX_ID)
     use_firmware_calibration: bool = Field(
         default=False, description="Re-evaluate with the firmware's calibration."
     )
@@ -134,7 +136,7 @@ class SessionPatch(StrictModel):
 
 class CaptureIn(StrictModel):
     position_index: int | None = Field(
-        default=None, ge=0, description="Redo this position; default: the next one."
+        default=None, ge=0, le=1000, description="Redo this position; default: the next one."
     )
     timeout_s: float = Field(default=30.0, gt=0, le=600)
     press_emulator: bool = Field(
@@ -146,13 +148,13 @@ class ImportIn(StrictModel):
     csv: str = Field(min_length=1, max_length=1_000_000, description="Thesis-style CSV text.")
     element_label: str = Field(min_length=1, max_length=200)
     name: str = Field(default="", max_length=200)
-    design_id: int | None = Field(default=None, ge=1)
+    design_id: int | None = Field(default=None, ge=1, le=MAX_ID)
     protocol_deg: list[float] | None = Field(default=None, min_length=2, max_length=1000)
     notes: str = Field(default="", max_length=20_000)
 
 
 class CompareIn(StrictModel):
-    session_ids: list[int] = Field(min_length=2, max_length=50)
+    session_ids: list[Annotated[int, Field(ge=1, le=MAX_ID)]] = Field(min_length=2, max_length=50)
     degree: int = Field(default=11, ge=1, le=25)
 
 
