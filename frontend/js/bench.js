@@ -47,9 +47,27 @@ function showStatus(st) {
   if (st.emulator_state && document.activeElement !== $("emu-deflection")) {
     $("emu-deflection").value = fmt(st.emulator_state.deflection_deg);
   }
-  const cal = st.calibration || {};
-  $("calibration-status").textContent = `Calibration in use: ${st.calibration_id ? `#${st.calibration_id}${cal.name ? ` ${cal.name}` : ""}` : "the firmware's"}.`;
+  showCalibration(st.calibration_id, st.calibration || {});
   $("disconnect").disabled = s === "disconnected";
+}
+
+const calibrationNames = new Map();
+
+async function showCalibration(id, cal) {
+  const slot = $("calibration-status");
+  if (!id) {
+    slot.textContent = "Calibration in use: the firmware's.";
+    return;
+  }
+  if (!calibrationNames.has(id)) {
+    try {
+      for (const c of await api.get("/api/bench/calibrations")) calibrationNames.set(c.id, c.name);
+    } catch (err) {
+      showError(err);
+    }
+  }
+  const name = calibrationNames.get(id) || cal.kind || "";
+  slot.textContent = `Calibration in use: #${id} ${name} (${fmt(cal.slope_nm_per_count * 1e6, 4)} µNm/count).`;
 }
 
 async function refreshStatus() {
@@ -269,7 +287,7 @@ $("cal-finish").addEventListener("click", async () => {
       activate: true,
       runs: [{ label: "masses", points: c.points.map((p) => ({ counts: p.counts, mass_kg: p.mass_kg, lever_m: c.lever_m })) }],
     });
-    $("cal-instruction").textContent = `Stored calibration #${rec.id} and applied it.`;
+    $("cal-result").textContent = `Stored calibration #${rec.id} “${rec.name}” and applied it.`;
     state.calibration = null;
     $("wizard-intro").hidden = false;
     $("wizard-points").hidden = true;

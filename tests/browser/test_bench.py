@@ -85,6 +85,32 @@ def test_guided_static_test_by_mouse_and_keyboard(page, ui, server) -> None:
     assert server.api("GET", f"/api/sessions/{session_id}")["status"] == "finished"
 
 
+def test_calibration_wizard_stores_and_applies_a_calibration(page, server) -> None:
+    page.goto("/bench.html")
+    page.wait_for_selector("#status-text:text('connected to the emulator')")
+    page.fill("#cal-lever", "150")
+    page.fill("#cal-name", "three masses")
+    page.click("#cal-start")
+    # The emulated pointer stands in for the hanging masses: each gives its own counts.
+    for grams, degrees in (("0", "0"), ("500", "2"), ("1000", "4")):
+        _set_deflection(page, degrees)
+        page.fill("#cal-mass", grams)
+        rows = page.locator("#cal-table tbody tr").count()
+        page.click("#cal-capture")
+        page.wait_for_function(
+            "(n) => document.querySelectorAll('#cal-table tbody tr').length > n", arg=rows
+        )
+    cells = page.locator("#cal-table tbody tr").last.locator("td").all_inner_texts()
+    assert cells[0] == "1000" and float(cells[1]) == pytest.approx(1.0 * 9.80665 * 0.15, abs=1e-3)
+    page.click("#cal-finish")
+    page.wait_for_selector("#cal-result:text('Stored calibration')")
+    calibration_id = int(page.inner_text("#cal-result").split("#")[1].split(" ")[0])
+    stored = server.api("GET", f"/api/bench/calibrations/{calibration_id}")
+    assert stored["name"] == "three masses"
+    assert server.api("GET", "/api/bench/status")["calibration_id"] == calibration_id
+    page.wait_for_selector(f"#calibration-status:text('#{calibration_id} three masses')")
+
+
 def test_lost_websocket_reconnects_and_says_so(browser, restartable_app, console) -> None:
     context = browser.new_context(viewport={"width": 1280, "height": 800})
     page = context.new_page()
