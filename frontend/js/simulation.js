@@ -136,7 +136,11 @@ function shortPlant(p) {
 function shortController(c) {
   return c.kind === "lqr" ? `LQR k=${fmt(c.stiffness_nm_per_rad)}` : "scheduled";
 }
-const label = (run) => `${shortPlant(run.result.plant)} · ${shortController(run.result.controller)}`;
+// The comparison's codes ("linear:30", "lqr:300", "scheduled") in the same words.
+const fromCode = (code) => code.replace(/^nonlinear$/, "non-linear").replace(/^linear:(.*)$/, "linear k=$1").replace(/^lqr:(.*)$/, "LQR k=$1");
+const label = (run) => (run.result.controller.kind === "paper"
+  ? `${fromCode(run.result.plant.code)} · ${fromCode(run.result.controller.code)}`
+  : `${shortPlant(run.result.plant)} · ${shortController(run.result.controller)}`);
 const fullLabel = (run) => `${run.result.plant.label} · ${run.result.controller.label}`;
 
 function styleOf(run) {
@@ -231,35 +235,63 @@ function metricValue(k, v) {
 // ---- the thesis comparison ----------------------------------------------------------------
 
 document.getElementById("paper").addEventListener("click", async () => {
-  clearErrors(form);
+  const paperForm = document.getElementById("paper-form");
+  clearErrors(paperForm);
   const button = document.getElementById("paper");
   button.disabled = true;
   setProgress(0, "running the thesis comparison…");
+  const t0 = performance.now();
   try {
-    const response = await api.post("/api/paper", {});
-    let run = response;
-    if (response.progress_url) {
-      await waitForJob(response.progress_url, { onProgress: (p) => setProgress(p, `running the thesis comparison… ${Math.round(p * 100)} %`) });
-      run = await api.get(response.url);
-    }
-    if (run.status && run.status !== "done") throw new Error((run.error && run.error.message) || `The comparison ended as ${run.status}.`);
-    setProgress(1, "thesis comparison done");
-    renderPaper(run.result || run);
+    const body = { sweep_duration_s: Number(document.getElementById("paper-duration").value) };
+    const accepted = await api.post("/api/paper", body);
+    await waitForJob(accepted.progress_url, { onProgress: (p) => setProgress(p, `running the thesis comparison… ${Math.round(p * 100)} %`) });
+    const run = await api.get(accepted.url);
+    if (run.status !== "done") throw new Error((run.error && run.error.message) || `The comparison ended as ${run.status}.`);
+    setProgress(1, `thesis comparison done in ${((performance.now() - t0) / 1000).toFixed(1)} s`);
+    renderPaper(run.result);
   } catch (err) {
     setProgress(0, "");
-    showError(err, form);
+    showError(err, paperForm);
   } finally {
     button.disabled = false;
   }
 });
 
+const SCENARIO_TITLES = { steps: "Steps", tracking: "Torque tracking", transparency: "Transparency" };
+
 function renderPaper(result) {
-  const rows = result.table || result.rows || [];
-  const card = document.getElementById("paper-card");
-  card.hidden = false;
-  const keys = Object.keys(rows[0] || {});
-  document.querySelector("#paper-table thead").replaceChildren(el("tr", {}, ...keys.map((k) => el("th", { text: k.replace(/_/g, " ") }))));
-  document.querySelector("#paper-table tbody").replaceChildren(...rows.map((r) => el("tr", {}, ...keys.map((k) => el("td", { class: typeof r[k] === "number" ? "num" : "", text: typeof r[k] === "number" ? fmt(r[k]) : String(r[k] ?? "") })))));
+  document.getElementById("paper-card").hidden = false;
+  const c = result.comparisons || {};
+  const box = document.getElementById("paper-comparisons");
+  box.replaceChildren();
+  const add = (key, text, v) => box.append(el("div", { class: "readout", dataset: { comparison: key } }, el("div", { class: "label", text }), el("div", { class: "value", text: fmt(v) })));
+  for (const [k, v] of Object.entries(c)) {
+    if (typeof v === "number") add(k, k.replace(/_pct$/, " [%]").replace(/_/g, " "), v);
+    if (k === "phase_at_bandwidth_deg" && v) {
+      for (const [case_, phase] of Object.entries(v)) add(`${k}.${case_}`, `phase at bandwidth, ${case_.replace(/_/g, " ")} [deg]`, phase);
+    }
+  }
+  const tables = document.getElementById("paper-tables");
+  tables.replaceChildren();
+  for (const scenario of ["steps", "tracking", "transparency"]) {
+    const rows = result.table.filter((r) => r.scenario === scenario);
+    if (!rows.length) continue;
+    const keys = Object.keys(rows[0]).filter((k) => !["scenario", "case", "plant", "controller"].includes(k));
+    const table = el("table", { dataset: { scenario } },
+      el("thead", {}, el("tr", {}, ...["case", "plant", "controller"].map((k) => el("th", { text: k })), ...keys.map((k) => el("th", { class: "num", text: metricLabel(k) })))),
+      el("tbody", {}, ...rows.map((r) => el("tr", {},
+        el("td", { class: "nowrap", text: r.case }), el("td", { text: r.plant }), el("td", { text: r.controller }),
+        ...keys.map((k) => el("td", { class: "num", text: fmt(metricValue(k, r[k])) }))))));
+    tables.append(el("h3", { text: SCENARIO_TITLES[scenario] }), el("div", { class: "table-scroll" }, table));
+  }
+  // The 3 x 3 frequency responses of the comparison (first offset) in the Bode plots.
+  const sweeps = [...(result.tracking || []), ...(result.transparency || [])];
+  if (sweeps.length) {
+    const first = result.tracking && result.tracking.length ? result.tracking : result.transparency;
+    const offset = first[0].offset_nm;
+    state.runs = first.filter((r) => r.offset_nm === offset).map((r) => ({ result: { plant: { code: r.plant, label: r.plant, kind: r.plant.startsWith("linear") ? "linear" : "nonlinear" }, controller: { code: r.controller, label: r.controller, kind: "paper" }, frequency_response: r.frequency_response, scenario: { kind: "tracking" } } }));
+    renderBode();
+  }
 }
 
 // ---- start ----------------------------------------------------------------------------------

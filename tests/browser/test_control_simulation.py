@@ -69,3 +69,21 @@ def test_simulation_grid_traces_bode_and_metrics(page, ui) -> None:
     bandwidths = page.locator('#metrics-table td[data-metric="bandwidth_hz"]').all_inner_texts()
     assert len(bandwidths) == 9 and all(float(b) > 50 for b in bandwidths)
     ui.screenshot(page, "simulation-1280")
+
+
+def test_thesis_comparison_table(page, ui, server) -> None:
+    page.goto("/simulation.html")
+    page.fill("#paper-duration", "0.5")  # short sweeps; the thesis uses 100 s
+    page.click("#paper")
+    page.wait_for_selector("#sim-status:text('thesis comparison done')", timeout=90_000)
+    # 3 plants x 3 controllers for each of 5 steps, 2 tracking and 2 transparency cases.
+    assert page.locator('#paper-tables table[data-scenario="steps"] tbody tr').count() == 45
+    assert page.locator('#paper-tables table[data-scenario="tracking"] tbody tr').count() == 18
+    assert page.locator('#paper-tables table[data-scenario="transparency"] tbody tr').count() == 18
+    # Gain scheduling settles faster than either fixed LQR on the non-linear plant.
+    for key in ("settling_scheduled_vs_low_pct", "settling_scheduled_vs_high_pct"):
+        assert float(page.inner_text(f'[data-comparison="{key}"] .value')) < 0
+    assert len(ui.plot_points(page, "bode-mag")) == 9
+    run = server.api("GET", "/api/simulations")[0]
+    assert run["kind"] == "paper" and run["status"] == "done"
+    ui.screenshot(page, "simulation-thesis-comparison-1280")
