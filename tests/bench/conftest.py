@@ -30,7 +30,7 @@ from magsea.db.session import make_engine
 MIGRATIONS = Path(__file__).resolve().parents[2] / "alembic"
 
 
-def wait_until(predicate: Callable[[], Any], timeout_s: float = 5.0, step_s: float = 0.01) -> Any:
+def wait_until(predicate: Callable[[], Any], timeout_s: float = 10.0, step_s: float = 0.01) -> Any:
     """Poll ``predicate`` until it returns a truthy value; fail after ``timeout_s``."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:

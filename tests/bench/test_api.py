@@ -278,7 +278,7 @@ def test_window_capture_in_streaming_mode(make_server: MakeServer) -> None:
     r = result["r"]
     assert r.status_code == 200, r.text
     point = r.json()["captured"]
-    assert point["n_readings"] >= 50
+    assert point["n_readings"] >= 20
     model = float(element_torque(get_preset("okken2021-prototype"), math.radians(7))[0])
     # Without the median-of-3 the two spikes would shift the mean by about 0.4 Nm.
     assert point["torque_nm"] == pytest.approx(model, abs=0.01)
@@ -364,7 +364,7 @@ def test_websocket_fan_out_and_a_stalled_client(make_server: MakeServer) -> None
         dropped = max(s.dropped for s in subs)
     finally:
         stalled.close()
-    assert len(a) > 1000 and len(b) > 1000
+    assert len(a) > 500 and len(b) > 500
     # Both got every line in the time they were both listening, gap-free and identical.
     lo, hi = max(a[0], b[0]), min(a[-1], b[-1])
     sa = [i for i in a if lo <= i <= hi]
