@@ -24,7 +24,7 @@ from starlette.concurrency import run_in_threadpool
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from magsea import __version__
-from magsea.api.deps import AppContext, authorize
+from magsea.api.deps import AppContext, authorize_dep
 from magsea.api.errors import error_body, install_error_handlers
 from magsea.api.jobs import JobManager
 from magsea.config import Settings
@@ -241,7 +241,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.magsea = context
     install_error_handlers(app)
 
-    api = APIRouter(prefix="/api", dependencies=[Depends(authorize)])
+    api = APIRouter(prefix="/api", dependencies=[Depends(authorize_dep)])
     for router in _load_routers():
         api.include_router(router)
     app.include_router(api)

@@ -125,7 +125,26 @@ def require_write_token(conn: HTTPConnection) -> None:
     check_token(conn, changes_state=True, given=bearer_token(conn))
 
 
+# Cheap dependencies are coroutines so that FastAPI runs them on the event loop instead of
+# handing each to the thread pool; they do no I/O.
+async def _context_dep(conn: HTTPConnection) -> AppContext:
+    return get_context(conn)
+
+
+async def _settings_dep(conn: HTTPConnection) -> Settings:
+    return get_settings(conn)
+
+
+async def _jobs_dep(conn: HTTPConnection) -> JobManager:
+    return get_jobs(conn)
+
+
+async def authorize_dep(conn: HTTPConnection) -> None:
+    """:func:`authorize` as a router dependency (no I/O, so it runs on the event loop)."""
+    authorize(conn)
+
+
 SessionDep = Annotated[Session, Depends(get_session, scope="function")]
-SettingsDep = Annotated[Settings, Depends(get_settings)]
-JobsDep = Annotated[JobManager, Depends(get_jobs)]
-ContextDep = Annotated[AppContext, Depends(get_context)]
+SettingsDep = Annotated[Settings, Depends(_settings_dep)]
+JobsDep = Annotated[JobManager, Depends(_jobs_dep)]
+ContextDep = Annotated[AppContext, Depends(_context_dep)]

@@ -61,7 +61,7 @@ def dataset_curve(session: Session, magnet_id: int) -> ForceCurve:
     )
 
 
-def build_design(session: Session, source: DesignSource) -> ElementDesign:
+def build_design(session: Session | None, source: DesignSource) -> ElementDesign:
     """Build and validate an :class:`ElementDesign` from a preset, overrides and a dataset."""
     base: dict[str, Any] = get_preset(source.preset).to_dict() if source.preset else {}
     overrides = source.design.model_dump(exclude_unset=True) if source.design else {}
@@ -73,6 +73,7 @@ def build_design(session: Session, source: DesignSource) -> ElementDesign:
     data = {**base, **overrides}
     try:
         if source.magnet_id is not None:
+            assert session is not None, "a stored force curve needs a session"
             if "force_curve" in overrides:
                 msg = "Input design.force_curve must not be given together with magnet_id."
                 raise InputError(msg, field="design.force_curve")
@@ -96,13 +97,14 @@ def build_design(session: Session, source: DesignSource) -> ElementDesign:
 
 
 def requirement_set(
-    session: Session, requirement_set_id: int | None, inline: RequirementSetIn | None
+    session: Session | None, requirement_set_id: int | None, inline: RequirementSetIn | None
 ) -> RequirementSet:
     """The requirement set to evaluate against (stored, inline, or Table 2.2)."""
     if requirement_set_id is not None and inline is not None:
         msg = "Input requirements must not be given together with requirement_set_id."
         raise InputError(msg, field="requirements")
     if requirement_set_id is not None:
+        assert session is not None, "a stored requirement set needs a session"
         record = repo.get_requirement_set(session, requirement_set_id=requirement_set_id)
         return RequirementSet.from_dict(record.requirements)
     if inline is not None:
@@ -134,7 +136,7 @@ def evaluate_design(
     return report.to_dict()
 
 
-def evaluate_request(session: Session, body: ElementCurveIn) -> dict[str, Any]:
+def evaluate_request(session: Session | None, body: ElementCurveIn) -> dict[str, Any]:
     """Evaluate the design described by a POST /api/element/curve body."""
     design = build_design(session, body)
     reqs = requirement_set(session, body.requirement_set_id, body.requirements)

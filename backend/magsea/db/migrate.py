@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 from alembic import command
@@ -48,6 +49,7 @@ def current_revision(engine: Engine) -> str | None:
         return MigrationContext.configure(connection).get_current_revision()
 
 
+@functools.lru_cache(maxsize=8)
 def head_revision(migrations_dir: Path) -> str | None:
-    """Return the newest revision in ``migrations_dir``."""
+    """Return the newest revision in ``migrations_dir`` (read once per directory)."""
     return ScriptDirectory.from_config(alembic_config(migrations_dir)).get_current_head()

@@ -5,11 +5,12 @@ from __future__ import annotations
 from fastapi import APIRouter, Body
 from pydantic import BaseModel
 
-from magsea.api.deps import SessionDep
+from magsea.api.deps import ContextDep
 from magsea.api.evaluate import evaluate_request
-from magsea.api.schemas.common import errors
+from magsea.api.schemas.common import FastJSONResponse, errors
 from magsea.api.schemas.element import PRESET_EXAMPLE, ElementCurveIn, ElementCurveOut
 from magsea.core.presets import PRESET_DESCRIPTIONS, get_preset
+from magsea.db.session import session_scope
 
 router = APIRouter(tags=["element"])
 
@@ -17,15 +18,21 @@ router = APIRouter(tags=["element"])
 @router.post(
     "/element/curve",
     summary="Evaluate a design: torque/stiffness curve, metrics, fit, requirement verdicts",
-    response_model=ElementCurveOut,
-    responses=errors(404, 422),
+    response_model=None,
+    response_class=FastJSONResponse,
+    responses={200: {"model": ElementCurveOut, "description": "The evaluation"}} | errors(404, 422),
 )
 def element_curve_route(
-    session: SessionDep,
+    context: ContextDep,
     body: ElementCurveIn = Body(openapi_examples={"preset": {"value": PRESET_EXAMPLE}}),
-) -> dict[str, object]:
+) -> FastJSONResponse:
     """Evaluate an inline design, or a preset with optional overrides."""
-    return evaluate_request(session, body)
+    # The hot path of the studio: a session only when the body names stored objects, and
+    # the result (already JSON-ready from the core) is rendered without a second validation.
+    if body.magnet_id is None and body.requirement_set_id is None:
+        return FastJSONResponse(evaluate_request(None, body))
+    with session_scope(context.session_factory) as session:
+        return FastJSONResponse(evaluate_request(session, body))
 
 
 class Preset(BaseModel):

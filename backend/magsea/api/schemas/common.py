@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
+import pydantic_core
 from fastapi import Path
+from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, Field
 
 #: Largest id a database integer column holds.
@@ -82,3 +84,10 @@ class Accepted(BaseModel):
     status: JobStatus
     url: str = Field(description="Where to poll the job.")
     progress_url: str | None = Field(default=None, description="Websocket with progress.")
+
+
+class FastJSONResponse(JSONResponse):
+    """JSON rendered by pydantic-core (Rust): large float arrays serialise fast."""
+
+    def render(self, content: Any) -> bytes:
+        return pydantic_core.to_json(content)
