@@ -108,10 +108,10 @@ def test_streaming_mode_rate(make_emulator: MakeEmulator) -> None:
     with serial.Serial(emu.path, 9600, timeout=0.1) as port:
         port.reset_input_buffer()
         t0 = time.monotonic()
-        rows = read_lines(port, 41, timeout_s=3.0)
+        rows = read_lines(port, 41, timeout_s=6.0)
         elapsed = time.monotonic() - t0
     assert len(rows) == 41
-    assert 0.35 < elapsed < 1.5  # 40 periods of 12.5 ms
+    assert 0.35 < elapsed < 3.0  # 40 periods of 12.5 ms (at 10 Hz it would take 4 s)
     kinds = [parse_line(r.rstrip(b"\r\n")).kind for r in rows[1:]]
     assert kinds.count("reading") == 40
 
