@@ -72,6 +72,22 @@ class Settings(BaseSettings):
         default=None, description="Use the built-in load-cell emulator; default: no device given."
     )
 
+    @field_validator(
+        "database_url",
+        "migrations_dir",
+        "frontend_dir",
+        "serial_device",
+        "api_token",
+        "emulator",
+        mode="before",
+    )
+    @classmethod
+    def _empty_is_unset(cls, value: object) -> object:
+        """An empty environment variable (``MAGSEA_SERIAL_DEVICE=``) means "not set"."""
+        if isinstance(value, str) and not value.strip():
+            return None
+        return value
+
     @field_validator("cors_origins", "serial_allow_list", mode="before")
     @classmethod
     def _split_list(cls, value: object) -> object:
