@@ -7,6 +7,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import httpx
+import pytest
 
 from magsea.api.server import ServerThread
 from magsea.config import Settings
@@ -78,3 +79,27 @@ def test_a_job_left_running_by_a_crash_is_marked_interrupted_at_start(
         assert c.get(f"/api/sweeps/{sweep_id}").json()["status"] == "interrupted"
         assert c.get(f"/api/sweeps/{sweep_id}").json()["progress"] == 0.5
         assert c.get(f"/api/simulations/{run_id}").json()["status"] == "interrupted"
+
+
+@pytest.mark.postgres
+def test_the_app_on_postgresql_keeps_data_across_a_restart(
+    make_server: Callable[..., ServerThread], postgres_url: str
+) -> None:
+    first = make_server(database_url=postgres_url)
+    with httpx.Client(base_url=first.url, timeout=60) as c:
+        assert c.get("/api/health").json()["database_backend"] == "postgresql"
+        dataset = c.post("/api/magnets", json={"name": "pg", **POINTS}).json()
+        design = c.post(
+            "/api/designs",
+            json={"name": "pg", "preset": "okken2021-prototype", "magnet_id": dataset["id"]},
+        ).json()
+        assert c.delete(f"/api/magnets/{dataset['id']}").status_code == 409
+        sweep = c.post("/api/sweeps", json={"grid": {"n_arms": [2, 3, 4]}}).json()
+        while c.get(f"/api/sweeps/{sweep['id']}").json()["status"] != "done":
+            time.sleep(0.05)
+    first.stop()
+    second = make_server(database_url=postgres_url)
+    with httpx.Client(base_url=second.url, timeout=60) as c:
+        assert c.get(f"/api/designs/{design['id']}").json() == design
+        assert c.get(f"/api/sweeps/{sweep['id']}").json()["n_rows"] == 3
+        assert len(c.get("/api/requirement-sets").json()) == 1
