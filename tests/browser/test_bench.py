@@ -109,6 +109,8 @@ def test_calibration_wizard_stores_and_applies_a_calibration(page, server) -> No
     assert stored["name"] == "three masses"
     assert server.api("GET", "/api/bench/status")["calibration_id"] == calibration_id
     page.wait_for_selector(f"#calibration-status:text('#{calibration_id} three masses')")
+    # Back to the firmware's calibration for the tests that follow.
+    server.api("POST", "/api/bench/calibration", {"calibration_id": None})
 
 
 def test_lost_websocket_reconnects_and_says_so(browser, restartable_app, console) -> None:

@@ -16,7 +16,7 @@ def _recorded_session(server, name: str, design_id: int) -> int:
         "POST",
         "/api/sessions",
         {"name": name, "element_label": "sessions-test", "design_id": design_id,
-         "protocol": {"max_deg": 4, "step_deg": 1}},
+         "calibration_id": None, "protocol": {"max_deg": 4, "step_deg": 1}},
     )  # fmt: skip
     while not s["complete"]:
         server.api(
@@ -30,6 +30,8 @@ def _recorded_session(server, name: str, design_id: int) -> int:
 def two_sessions(server) -> tuple[int, int]:
     """Two recorded sessions linked to a stored design."""
     server.api("POST", "/api/bench/connect", {"port": "emulator"})
+    # The firmware's own calibration: the emulator's counts give the model torque back.
+    server.api("POST", "/api/bench/calibration", {"calibration_id": None})
     design = server.api(
         "POST", "/api/designs", {"name": "sessions-test prototype", "preset": "okken2021-prototype"}
     )
