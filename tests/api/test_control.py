@@ -191,3 +191,22 @@ def test_paper_inputs_are_checked(
         check_error(c.post("/api/paper", json={**SMALL_PAPER, "step_cases_nm": [[1, 1]]}), 422,
                     field="step_cases_nm.0")  # fmt: skip
         assert c.get("/api/simulations").json() == []
+
+
+def test_cancel_and_delete_simulations(client: httpx.Client, check_error: Callable) -> None:
+    done = client.post("/api/simulations", json={}).json()
+    assert done["status"] == "done"
+    assert client.delete(f"/api/simulations/{done['id']}").status_code == 204
+    check_error(client.get(f"/api/simulations/{done['id']}"), 404)
+    long = {"scenario": {"kind": "tracking", "duration_s": 20.0}, "background": True}
+    queued = [client.post("/api/simulations", json=long).json()["id"] for _ in range(3)]
+    last = queued[-1]  # two workers: the third waits in the queue
+    cancelled = client.delete(f"/api/simulations/{last}")
+    assert cancelled.status_code == 202 and cancelled.json()["status"] == "cancelled"
+    deadline = time.monotonic() + 30
+    while client.get(f"/api/simulations/{last}").json()["status"] != "cancelled":
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    assert client.get(f"/api/simulations/{last}").json()["result"] is None
+    for run_id in queued[:-1]:
+        client.delete(f"/api/simulations/{run_id}")

@@ -184,3 +184,18 @@ def test_frontend_and_plotly_are_served(
         assert c.get("/api/health").json()["status"] == "ok"
         missing = c.get("/nope.html")
         assert missing.status_code == 404 and "error" in missing.json()
+
+
+def test_cors_is_off_by_default_and_follows_the_setting(
+    make_server: Callable[..., ServerThread], server: ServerThread
+) -> None:
+    preflight = {"Origin": "http://studio.example", "Access-Control-Request-Method": "POST"}
+    with httpx.Client(base_url=server.url) as c:
+        response = c.options("/api/element/curve", headers=preflight)
+        assert "access-control-allow-origin" not in response.headers
+    allowed = make_server(cors_origins=["http://studio.example"])
+    with httpx.Client(base_url=allowed.url) as c:
+        response = c.options("/api/element/curve", headers=preflight)
+        assert response.headers["access-control-allow-origin"] == "http://studio.example"
+        other = c.get("/api/health", headers={"Origin": "http://evil.example"})
+        assert "access-control-allow-origin" not in other.headers

@@ -30,8 +30,14 @@ def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from magsea.api.app import create_app
+    from magsea.db.session import check_connection, make_engine
 
     settings = _settings(args)
+    engine = make_engine(settings.resolved_database_url)
+    try:
+        check_connection(engine)  # a clear one-line error instead of a failed start-up
+    finally:
+        engine.dispose()
     app = create_app(settings)
     print(
         f"magsea: serving on http://{settings.host}:{settings.port} "
@@ -45,11 +51,12 @@ def _serve(args: argparse.Namespace) -> int:
 
 def _db(args: argparse.Namespace) -> int:
     from magsea.db.migrate import current_revision, downgrade, head_revision, upgrade
-    from magsea.db.session import make_engine
+    from magsea.db.session import check_connection, make_engine
 
     settings = _settings(args)
     engine = make_engine(settings.resolved_database_url)
     try:
+        check_connection(engine)
         if args.db_command == "upgrade":
             upgrade(engine, settings.resolved_migrations_dir, args.revision)
         elif args.db_command == "downgrade":

@@ -13,7 +13,10 @@ from typing import Any
 
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.engine import make_url
+from sqlalchemy.exc import ArgumentError, NoSuchModuleError, OperationalError
 from sqlalchemy.orm import Session, sessionmaker
+
+from magsea.errors import InputError, MagseaError
 
 
 def _sqlite_pragmas(dbapi_connection: Any, _record: Any) -> None:
@@ -38,7 +41,15 @@ def make_engine(url: str, **kwargs: Any) -> Engine:
     **kwargs
         Passed on to :func:`sqlalchemy.create_engine`.
     """
-    parsed = make_url(url)
+    try:
+        parsed = make_url(url)
+        parsed.get_dialect()
+    except (ArgumentError, NoSuchModuleError) as exc:
+        msg = (
+            "Input database_url must be an SQLAlchemy URL such as sqlite:///path/magsea.db or "
+            f"postgresql+psycopg://user@host/db; instead received {url!r} ({exc})."
+        )
+        raise InputError(msg, field="database_url", value=url) from None
     if parsed.get_backend_name() == "sqlite":
         database = parsed.database
         if database and database != ":memory:" and not database.startswith("file:"):
@@ -68,3 +79,14 @@ def session_scope(factory: sessionmaker[Session]) -> Iterator[Session]:
         raise
     finally:
         session.close()
+
+
+def check_connection(engine: Engine) -> None:
+    """Connect once; raise a one-line :class:`MagseaError` when the database is unreachable."""
+    try:
+        with engine.connect():
+            pass
+    except OperationalError as exc:
+        reason = str(exc.orig).strip().splitlines()[0] if exc.orig else str(exc)
+        url = engine.url.render_as_string(hide_password=True)
+        raise MagseaError(f"Cannot connect to the database {url}: {reason}") from None
