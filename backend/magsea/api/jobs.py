@@ -14,10 +14,12 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import multiprocessing
+import os
 import threading
 import time
 from collections.abc import AsyncIterator, Callable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -108,6 +110,7 @@ class JobManager:
         self._jobs: dict[tuple[str, int], _Job] = {}
         self._lock = threading.Lock()
         self._closed = False
+        self._processes: ProcessPoolExecutor | None = None
 
     # -- life cycle -------------------------------------------------------------------
     def start(self) -> None:
@@ -115,6 +118,19 @@ class JobManager:
         if self._executor is None:
             self._executor = ThreadPoolExecutor(self._workers, thread_name_prefix="magsea-job")
             self._closed = False
+
+    def process_pool(self) -> ProcessPoolExecutor:
+        """A shared pool of worker processes for large computations (started on first use).
+
+        The processes come from a fork server: forking this multi-threaded server
+        process directly could copy a lock another thread holds.
+        """
+        with self._lock:
+            if self._processes is None:
+                context = multiprocessing.get_context("forkserver")
+                workers = max(1, os.cpu_count() or 1)
+                self._processes = ProcessPoolExecutor(workers, mp_context=context)
+            return self._processes
 
     def shutdown(self) -> None:
         """Stop every job (they end as ``interrupted``) and wait for the workers."""
@@ -127,6 +143,9 @@ class JobManager:
         if self._executor is not None:
             self._executor.shutdown(wait=True, cancel_futures=True)
             self._executor = None
+        if self._processes is not None:
+            self._processes.shutdown(wait=True, cancel_futures=True)
+            self._processes = None
         # Jobs that never started: their futures were cancelled.
         for job in jobs:
             if job.future is not None and job.future.cancelled():

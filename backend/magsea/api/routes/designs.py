@@ -25,7 +25,7 @@ Points = Query(default=401, ge=3, le=5001, description="Deflection points.")
 Method = Query(default="default", description="default (exact) or thesis.")
 
 
-def _stored_design(session: Session, design_id: Id) -> tuple[Any, ElementDesign, RequirementSet]:
+def _stored_design(session: Session, design_id: int) -> tuple[Any, ElementDesign, RequirementSet]:
     record = repo.get_design(session, design_id=design_id)
     design = ElementDesign.from_dict(record.design)
     if record.requirement_set_id is not None:

@@ -32,7 +32,7 @@ def _out(record: Any) -> SimulationOut:
     )
 
 
-def _work(run_id: Id, setup: SimulationSetup, body: SimulationCreate) -> Any:
+def _work(run_id: int, setup: SimulationSetup, body: SimulationCreate) -> Any:
     def work(ctx: JobContext) -> Store:
         ctx.progress(0.0)
         result = run_simulation(setup, body)

@@ -12,10 +12,10 @@ from starlette.concurrency import run_in_threadpool
 
 from magsea.api.deps import JobsDep, SessionDep, SettingsDep, get_context
 from magsea.api.evaluate import build_design, requirement_set
-from magsea.api.jobs import JobContext, Store
+from magsea.api.jobs import JobContext, JobManager, Store
 from magsea.api.schemas.common import Accepted, Id, errors
 from magsea.api.schemas.sweeps import SweepCreate, SweepOut, SweepSummary, sweep_summary
-from magsea.core.sweep import AXES, SweepSpec, run_sweep, sweep_from_dict
+from magsea.core.sweep import AXES, InlineExecutor, SweepSpec, run_sweep, sweep_from_dict
 from magsea.db import repo
 from magsea.db.models import FINAL_STATUSES
 from magsea.db.session import session_scope
@@ -70,9 +70,20 @@ def _spec(session: Session, body: SweepCreate, max_designs: int) -> tuple[SweepS
     return spec, {"base": base.to_dict(), "sweep": sweep}
 
 
-def _sweep_work(sweep_id: Id, spec: SweepSpec) -> Any:
+#: Designs per chunk; sweeps of more than two chunks run in worker processes.
+CHUNK_SIZE = 4096
+
+
+def _sweep_work(sweep_id: int, spec: SweepSpec, jobs: JobManager) -> Any:
     def work(ctx: JobContext) -> Store:
-        result = run_sweep(spec, progress=ctx.progress, cancel=ctx.cancelled)
+        large = spec.size > 2 * CHUNK_SIZE and spec.force_model == "scaled"
+        result = run_sweep(
+            spec,
+            progress=ctx.progress,
+            cancel=ctx.cancelled,
+            executor=jobs.process_pool() if large else InlineExecutor(),
+            chunk_size=CHUNK_SIZE,
+        )
         rows = [{k: _plain(v) for k, v in row.items()} for row in result.rows]
 
         def store(session: Session) -> None:
@@ -100,7 +111,7 @@ def create_sweep(
     spec, stored = _spec(session, body, settings.max_sweep_designs)
     record = repo.create_sweep(session, spec=stored, n_designs=spec.size, name=body.name)
     # Queued once the request's transaction has committed.
-    background.add_task(jobs.submit, "sweep", record.id, _sweep_work(record.id, spec))
+    background.add_task(jobs.submit, "sweep", record.id, _sweep_work(record.id, spec, jobs))
     return Accepted(
         id=record.id,
         status="queued",
