@@ -40,8 +40,23 @@ async function parseError(response) {
   });
 }
 
+// The API token (when the server was started with MAGSEA_API_TOKEN), kept in this
+// browser's local storage and sent as a bearer token; websockets send it as ?token=.
+const TOKEN_KEY = "magsea.api_token";
+
+export function apiToken() {
+  return localStorage.getItem(TOKEN_KEY) || "";
+}
+
+export function setApiToken(token) {
+  if (token) localStorage.setItem(TOKEN_KEY, token);
+  else localStorage.removeItem(TOKEN_KEY);
+}
+
 export async function request(method, path, body = undefined, { raw = false } = {}) {
   const init = { method, headers: { Accept: "application/json" } };
+  const token = apiToken();
+  if (token) init.headers.Authorization = `Bearer ${token}`;
   if (body instanceof FormData) {
     init.body = body;
   } else if (body !== undefined) {
@@ -54,7 +69,11 @@ export async function request(method, path, body = undefined, { raw = false } = 
   } catch (cause) {
     throw new ApiError({ code: "network", message: `Cannot reach the magsea server (${cause.message}).` });
   }
-  if (!response.ok) throw await parseError(response);
+  if (!response.ok) {
+    const err = await parseError(response);
+    if (response.status === 401) document.dispatchEvent(new CustomEvent("magsea:unauthorized", { detail: err }));
+    throw err;
+  }
   if (raw) return response;
   if (response.status === 204) return null;
   const type = response.headers.get("content-type") || "";

@@ -1,7 +1,7 @@
 // The shared page frame: header, navigation, server health, page banners.
 // Every page module imports this first; it marks the current page in the navigation.
 
-import { api } from "./api.js";
+import { api, apiToken, setApiToken } from "./api.js";
 
 const PAGES = [
   ["/", "Overview"],
@@ -39,9 +39,40 @@ export function mountLayout() {
   health.className = "health";
   health.id = "health";
   health.textContent = "server: …";
-  header.append(brand, nav, health);
+  header.append(brand, nav, health, tokenControl());
   document.body.prepend(header);
   checkHealth(health);
+}
+
+// A server started with an API token refuses changes without it: the token is entered
+// here once and kept in this browser.
+function tokenControl() {
+  const box = document.createElement("details");
+  box.className = "token";
+  box.id = "token-box";
+  const summary = document.createElement("summary");
+  summary.textContent = apiToken() ? "API token ✓" : "API token";
+  const input = document.createElement("input");
+  input.type = "password";
+  input.id = "api-token";
+  input.autocomplete = "off";
+  input.setAttribute("aria-label", "API token");
+  input.value = apiToken();
+  const save = document.createElement("button");
+  save.type = "button";
+  save.id = "api-token-save";
+  save.textContent = "Use";
+  save.addEventListener("click", () => {
+    setApiToken(input.value.trim());
+    summary.textContent = apiToken() ? "API token ✓" : "API token";
+    box.open = false;
+  });
+  box.append(summary, input, save);
+  document.addEventListener("magsea:unauthorized", () => {
+    box.open = true;
+    summary.textContent = "API token needed";
+  });
+  return box;
 }
 
 async function checkHealth(el) {

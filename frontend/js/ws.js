@@ -10,9 +10,14 @@
 // closure, or an application code >= 4000 such as "not found") is final: the socket
 // does not come back, and onStatus gets the close reason.
 
+import { apiToken } from "./api.js";
+
 export function wsUrl(path) {
   const proto = location.protocol === "https:" ? "wss:" : "ws:";
-  return `${proto}//${location.host}${path}`;
+  const url = new URL(`${proto}//${location.host}${path}`);
+  const token = apiToken();
+  if (token) url.searchParams.set("token", token);
+  return url.toString();
 }
 
 export class ReconnectingSocket {

@@ -116,8 +116,9 @@ def _app_env(root: Path, database: Path, port: int) -> dict[str, str]:
 class AppProcess:
     """The app in a uvicorn subprocess; can be stopped and started again on its port."""
 
-    def __init__(self, root: Path) -> None:
+    def __init__(self, root: Path, extra_env: dict[str, str] | None = None) -> None:
         self.root = root
+        self.extra_env = extra_env or {}
         self.database = root / "magsea.sqlite"
         self.port = _free_port()
         self.url = f"http://127.0.0.1:{self.port}"
@@ -141,7 +142,7 @@ class AppProcess:
                     "warning",
                 ],
                 cwd=self.root,
-                env=_app_env(self.root, self.database, self.port),
+                env={**_app_env(self.root, self.database, self.port), **self.extra_env},
                 stdout=out,
                 stderr=subprocess.STDOUT,
             )
@@ -166,6 +167,17 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     app.start()
     try:
         yield Server(url=app.url, database=app.database)
+    finally:
+        app.stop()
+
+
+@pytest.fixture
+def token_app(tmp_path: Path) -> Iterator[AppProcess]:
+    """An app of the test's own that needs the API token ``lab-secret`` for changes."""
+    app = AppProcess(tmp_path, {"MAGSEA_API_TOKEN": "lab-secret"})
+    app.start()
+    try:
+        yield app
     finally:
         app.stop()
 

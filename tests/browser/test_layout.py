@@ -51,3 +51,26 @@ def test_overview_counts_what_is_stored(page, ui, server) -> None:
     assert page.inner_text('[data-count="magnets"]') == f"{n} force-curve datasets"
     page.wait_for_selector('[data-count="bench"]:text("connected")')
     ui.screenshot(page, "index-1280")
+
+
+def test_api_token_is_asked_for_and_then_used(browser, token_app, console) -> None:
+    context = browser.new_context(viewport={"width": 1280, "height": 800})
+    page = context.new_page()
+    page.on("console", lambda m: console.errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: console.errors.append(str(e)))
+    console.allow(r"status of 401")
+    try:
+        page.goto(token_app.url + "/design.html")
+        page.wait_for_selector("#curve-status:text('401 points')")  # reads need no token
+        page.fill("#design-name", "needs a token")
+        page.click("#save")
+        page.wait_for_selector("summary:text('API token needed')")
+        assert "token" in page.inner_text("#page-error").lower()
+        page.fill("#api-token", "lab-secret")
+        page.click("#api-token-save")
+        page.click("#save")
+        page.wait_for_selector("#save-status:text('Saved as design')")
+        assert page.inner_text("#token-box summary") == "API token ✓"
+    finally:
+        context.close()
+    assert console.unexpected() == []
