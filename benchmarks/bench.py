@@ -139,7 +139,16 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--rate", type=float, default=1000.0)
     parser.add_argument("--clients", type=int, default=20)
+    parser.add_argument(
+        "--nice",
+        type=int,
+        default=0,
+        help="change the scheduling priority of this run (e.g. -10 on a shared machine; "
+        "needs privileges); the client process inherits it",
+    )
     args = parser.parse_args()
+    if args.nice:
+        os.nice(args.nice)
 
     tmp = Path(tempfile.mkdtemp(prefix="magsea-bench-"))
     settings = Settings(
@@ -167,7 +176,7 @@ def main() -> int:
     print(
         f"bench: {args.rate:g} lines/s for {args.seconds:g} s, {args.clients} websocket "
         f"clients, SQLite (WAL), {mp.cpu_count()} cores, load average "
-        f"{os.getloadavg()[0]:.1f} at the start",
+        f"{os.getloadavg()[0]:.1f} at the start, nice {os.nice(0)}",
         flush=True,
     )
     ctx = mp.get_context("spawn")

@@ -228,6 +228,7 @@ class Acquisition:
         constants: FirmwareConstants = FIRMWARE,
         subscriber_queue: int = 2000,
         batch_max: int = 1000,
+        check_torque: bool = True,
     ) -> None:
         self._factory = session_factory
         self.allow_list = list(allow_list)
@@ -238,6 +239,9 @@ class Acquisition:
         self._lister = lister
         self._backoff = backoff
         self.constants = constants
+        #: Reject rows whose torque does not follow from their mV with ``constants``; turn
+        #: off for a firmware with a calibration of its own.
+        self.check_torque = check_torque
         self._subscriber_queue = subscriber_queue
         self._batch_max = batch_max
         self._queue: queue.Queue[tuple[dict[str, Any], float] | None] = queue.Queue()
@@ -356,8 +360,11 @@ class Acquisition:
         port: str | None = None,
         identity: PortIdentity | None = None,
         baud: int | None = None,
+        check_torque: bool | None = None,
     ) -> SourceStatus:
         """Open a port by path, by the name ``"emulator"`` or by USB identity."""
+        if check_torque is not None:
+            self.check_torque = check_torque
         if (port is None) == (identity is None):
             raise InputError(
                 "Input port must be given, or a USB identity (vid, pid, serial_number), "
@@ -432,6 +439,7 @@ class Acquisition:
                 "plugged": self.emulator.plugged,
                 "path": self.emulator.path,
             }
+        st["check_torque"] = self.check_torque
         st["calibration_id"] = self._active.calibration_id
         st["calibration"] = self._active.calibration.to_dict()
         st["lines_received"] = self.stats.lines_received
@@ -468,7 +476,7 @@ class Acquisition:
             sub.push_status(payload)
 
     def _on_line(self, line: ReceivedLine) -> None:
-        parsed = parse_line(line.data, constants=self.constants)
+        parsed = parse_line(line.data, constants=self.constants, check_torque=self.check_torque)
         active = self._active
         torque = None
         if parsed.counts is not None:

@@ -129,7 +129,7 @@ def connect(body: ConnectIn, acq: AcquisitionDep) -> dict[str, Any]:
     identity = None
     if body.vid is not None and body.pid is not None:
         identity = PortIdentity(body.vid, body.pid, body.serial_number)
-    acq.connect(port=body.port, identity=identity, baud=body.baud)
+    acq.connect(port=body.port, identity=identity, baud=body.baud, check_torque=body.check_torque)
     acq.wait_for_state("connected", timeout_s=1.0)
     return acq.status()
 

@@ -22,6 +22,11 @@ class ConnectIn(StrictModel):
     pid: int | None = Field(default=None, ge=0, le=0xFFFF, description="USB product id.")
     serial_number: str | None = Field(default=None, max_length=200)
     baud: int | None = Field(default=None, ge=300, le=4_000_000)
+    check_torque: bool = Field(
+        default=True,
+        description="Reject rows whose torque does not follow from their mV with the "
+        "thesis firmware's calibration; false for a firmware with its own calibration.",
+    )
 
     @model_validator(mode="after")
     def _one_target(self) -> ConnectIn:
