@@ -176,3 +176,28 @@ def test_readings_are_evaluated_with_the_active_calibration(migrated_engine: Eng
         r = s.scalars(select(BenchReading)).one()
     assert r.torque_nm == pytest.approx(2e-5 * (r.counts - 70_000))
     assert not math.isclose(r.torque_nm, r.firmware_torque_nm, abs_tol=0.01)
+
+
+def test_a_firmware_with_its_own_calibration_is_accepted_on_request(
+    migrated_engine: Engine,
+) -> None:
+    acq = _acquisition(migrated_engine)
+    acq.start()
+    try:
+        other = b"352147 , 352177, 838.1813, 9.113 \r\n"  # torque of another calibration
+        acq.connect(port="emulator")
+        assert acq.wait_for_state("connected", 5.0)
+        assert acq.emulator is not None
+        acq.emulator.inject(other)
+        wait_until(lambda: acq.stats.rejected_stored == 1)
+        acq.connect(port="emulator", check_torque=False)
+        assert acq.wait_for_state("connected", 5.0)
+        acq.emulator.inject(other)
+        wait_until(lambda: acq.stats.readings_stored == 1)
+    finally:
+        acq.stop()
+    with make_session_factory(migrated_engine)() as s:
+        rows = s.scalars(select(BenchReading).order_by(BenchReading.id)).all()
+    assert [r.kind for r in rows] == ["rejected", "reading"]
+    assert "another calibration" in (rows[0].reason or "")
+    assert rows[1].firmware_torque_nm == 9.113
