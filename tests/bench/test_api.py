@@ -307,6 +307,9 @@ def test_export_and_import_thesis_csv(make_server: MakeServer) -> None:
     assert [p["torque_nm"] for p in imported["points"]] == pytest.approx(torques)
     cmp = c.post("/api/sessions/compare", json={"session_ids": [sid, imported["id"]]}).json()
     assert abs(cmp["sessions"][1]["base_stiffness_nm_per_rad_change_percent"]) < 1.0
+    assert cmp["warnings"] == [
+        "the sessions are of different elements (design or element label differ)"
+    ]
     spring = c.get(f"/api/sessions/{imported['id']}/spring").json()
     assert len(spring["deflection_rad"]) == 21
     assert spring["simulation_spring"]["source"] == "points"

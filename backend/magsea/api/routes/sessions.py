@@ -393,10 +393,18 @@ def compare(body: CompareIn, session: SessionDep) -> dict[str, Any]:
             value=body.degree,
         )
     pairs = []
+    labels = set()
     for sid in body.session_ids:
         rec = bench_repo.get_bench_session(session, session_id=sid)
+        labels.add(rec.design_id or rec.element_label)
         pairs.append((sid, analyse_session(rec, body.degree, with_model=False)))
-    return compare_sessions(pairs)
+    out = compare_sessions(pairs)
+    out["warnings"] = (
+        ["the sessions are of different elements (design or element label differ)"]
+        if len(labels) > 1
+        else []
+    )
+    return out
 
 
 @router.get(
