@@ -171,21 +171,11 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         app.stop()
 
 
-@pytest.fixture
-def token_app(tmp_path: Path) -> Iterator[AppProcess]:
-    """An app of the test's own that needs the API token ``lab-secret`` for changes."""
-    app = AppProcess(tmp_path, {"MAGSEA_API_TOKEN": "lab-secret"})
-    app.start()
-    try:
-        yield app
-    finally:
-        app.stop()
-
-
-@pytest.fixture
-def restartable_app(tmp_path: Path) -> Iterator[AppProcess]:
-    """A second app of the test's own, to stop and start again (websocket reconnects)."""
-    app = AppProcess(tmp_path)
+@pytest.fixture(scope="session")
+def second_app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[AppProcess]:
+    """A second app that needs the API token ``lab-secret`` for changes; tests may stop
+    and start it again (websocket reconnects)."""
+    app = AppProcess(tmp_path_factory.mktemp("second-app"), {"MAGSEA_API_TOKEN": "lab-secret"})
     app.start()
     try:
         yield app

@@ -113,19 +113,21 @@ def test_calibration_wizard_stores_and_applies_a_calibration(page, server) -> No
     server.api("POST", "/api/bench/calibration", {"calibration_id": None})
 
 
-def test_lost_websocket_reconnects_and_says_so(browser, restartable_app, console) -> None:
+def test_lost_websocket_reconnects_and_says_so(browser, second_app, console) -> None:
     context = browser.new_context(viewport={"width": 1280, "height": 800})
+    # This server needs its API token for changes (the button press below).
+    context.add_init_script("localStorage.setItem('magsea.api_token', 'lab-secret')")
     page = context.new_page()
     page.on("console", lambda m: console.errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: console.errors.append(str(e)))
     # While the server is down the browser logs its failed connection attempts.
     console.allow(r"WebSocket connection to .* failed|ERR_CONNECTION_REFUSED|Failed to load")
     try:
-        page.goto(restartable_app.url + "/bench.html")
+        page.goto(second_app.url + "/bench.html")
         page.wait_for_selector("#stream-status:text('live stream: connected')")
-        restartable_app.stop()
+        second_app.stop()
         page.wait_for_selector("#stream-status:text('live stream: reconnecting')")
-        restartable_app.start()
+        second_app.start()
         page.wait_for_selector("#stream-status:text('reconnected')", timeout=20_000)
         assert page.get_attribute("#stream-status", "data-state") == "connected"
         # Readings flow again over the new connection.
@@ -134,4 +136,6 @@ def test_lost_websocket_reconnects_and_says_so(browser, restartable_app, console
         page.wait_for_function("() => document.getElementById('last-torque').textContent !== '–'")
     finally:
         context.close()
+        if second_app.proc is None:  # leave it running for the other tests
+            second_app.start()
     assert console.unexpected() == []

@@ -53,14 +53,14 @@ def test_overview_counts_what_is_stored(page, ui, server) -> None:
     ui.screenshot(page, "index-1280")
 
 
-def test_api_token_is_asked_for_and_then_used(browser, token_app, console) -> None:
+def test_api_token_is_asked_for_and_then_used(browser, second_app, console) -> None:
     context = browser.new_context(viewport={"width": 1280, "height": 800})
     page = context.new_page()
     page.on("console", lambda m: console.errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: console.errors.append(str(e)))
     console.allow(r"status of 401")
     try:
-        page.goto(token_app.url + "/design.html")
+        page.goto(second_app.url + "/design.html")
         page.wait_for_selector("#curve-status:text('401 points')")  # reads need no token
         page.fill("#design-name", "needs a token")
         page.click("#save")
