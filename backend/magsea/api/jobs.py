@@ -132,6 +132,13 @@ class JobManager:
                 self._processes = ProcessPoolExecutor(workers, mp_context=context)
             return self._processes
 
+    def discard_process_pool(self, pool: ProcessPoolExecutor) -> None:
+        """Drop a broken pool (a worker died); the next :meth:`process_pool` starts anew."""
+        with self._lock:
+            if self._processes is pool:
+                self._processes = None
+        pool.shutdown(wait=False, cancel_futures=True)
+
     def shutdown(self) -> None:
         """Stop every job (they end as ``interrupted``) and wait for the workers."""
         with self._lock:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,7 +22,7 @@ from magsea.core.actuator import (
     polynomial_spring,
     spline_spring,
 )
-from magsea.core.control import Controller, ScheduleRangeWarning
+from magsea.core.control import Controller
 from magsea.core.element import ElementDesign
 from magsea.core.presets import get_preset
 from magsea.core.simulate import Scenario, choose_step, simulate
@@ -130,11 +129,9 @@ def build_simulation(
         scenario = Scenario(**body.scenario.model_dump())
     except MagseaError as exc:
         raise _prefix(exc, "scenario") from None
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ScheduleRangeWarning)
-        dt = body.dt_s or numerically(
-            "integrator step", lambda: choose_step(plant, controller, scenario)
-        )
+    dt = body.dt_s or numerically(
+        "integrator step", lambda: choose_step(plant, controller, scenario)
+    )
     if controller.sample_rate_hz is not None:
         hold = max(1, round(1.0 / (controller.sample_rate_hz * dt)))
         dt = 1.0 / (controller.sample_rate_hz * hold)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import logging
 import math
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from fastapi import APIRouter, BackgroundTasks, Query, Response, WebSocket, WebSocketDisconnect
@@ -22,6 +24,7 @@ from magsea.db.session import session_scope
 from magsea.errors import InputError, MagseaError, NotFoundError
 
 router = APIRouter(tags=["sweeps"])
+log = logging.getLogger("magsea.api")
 
 DEFAULT_PRESET = "okken2021-prototype"
 
@@ -77,13 +80,27 @@ CHUNK_SIZE = 4096
 def _sweep_work(sweep_id: int, spec: SweepSpec, jobs: JobManager) -> Any:
     def work(ctx: JobContext) -> Store:
         large = spec.size > 2 * CHUNK_SIZE and spec.force_model == "scaled"
-        result = run_sweep(
-            spec,
-            progress=ctx.progress,
-            cancel=ctx.cancelled,
-            executor=jobs.process_pool() if large else InlineExecutor(),
-            chunk_size=CHUNK_SIZE,
-        )
+        pool = jobs.process_pool() if large else None
+        try:
+            result = run_sweep(
+                spec,
+                progress=ctx.progress,
+                cancel=ctx.cancelled,
+                executor=pool or InlineExecutor(),
+                chunk_size=CHUNK_SIZE,
+            )
+        except BrokenProcessPool:
+            # A worker process died (or could not start): evaluate here instead.
+            assert pool is not None
+            log.warning("sweep %s: worker processes failed; evaluating in this process", sweep_id)
+            jobs.discard_process_pool(pool)
+            result = run_sweep(
+                spec,
+                progress=ctx.progress,
+                cancel=ctx.cancelled,
+                executor=InlineExecutor(),
+                chunk_size=CHUNK_SIZE,
+            )
         rows = [{k: _plain(v) for k, v in row.items()} for row in result.rows]
 
         def store(session: Session) -> None:
