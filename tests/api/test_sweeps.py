@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import time
 from collections.abc import Callable
@@ -75,6 +77,22 @@ def test_rows_are_paged(client: httpx.Client) -> None:
     indices = [r["index"] for r in first["rows"] + rest["rows"]]
     assert indices == list(range(12))
     assert len(first["rows"]) == 5 and first["limit"] == 5
+
+
+def test_finished_sweep_exports_as_csv(client: httpx.Client, check_error: Callable) -> None:
+    sweep_id = client.post("/api/sweeps", json={"grid": GRID}).json()["id"]
+    done = _wait_final(client, f"/api/sweeps/{sweep_id}")
+    exported = client.get(f"/api/sweeps/{sweep_id}/export.csv")
+    assert exported.headers["content-type"].startswith("text/csv")
+    rows = list(csv.DictReader(io.StringIO(exported.text)))
+    assert len(rows) == 12
+    assert [r["feasible"] for r in rows] == [str(r["feasible"]) for r in done["rows"]]
+    assert "torque_range_nm" in rows[0] and "reason" in rows[0]
+    running = client.post(
+        "/api/sweeps", json={"ranges": {"n_arms": [2, 6]}, "samples": 20000}
+    ).json()["id"]
+    check_error(client.get(f"/api/sweeps/{running}/export.csv"), 409, field="status")
+    client.delete(f"/api/sweeps/{running}")
 
 
 def test_random_sweep_with_requirements(client: httpx.Client) -> None:

@@ -339,9 +339,9 @@ def add_sweep_rows(session: Session, *, sweep_id: int, rows: Iterable[dict[str, 
 
 
 def list_sweep_rows(
-    session: Session, *, sweep_id: int, offset: int = 0, limit: int = 100
+    session: Session, *, sweep_id: int, offset: int = 0, limit: int | None = 100
 ) -> Sequence[SweepRow]:
-    """Return a page of a sweep's rows in evaluation order."""
+    """Return a page of a sweep's rows in evaluation order (``limit=None``: all)."""
     query = (
         select(SweepRow)
         .where(SweepRow.sweep_id == sweep_id)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import logging
 import math
 from concurrent.futures.process import BrokenProcessPool
@@ -21,7 +23,7 @@ from magsea.core.sweep import AXES, InlineExecutor, SweepSpec, run_sweep, sweep_
 from magsea.db import repo
 from magsea.db.models import FINAL_STATUSES
 from magsea.db.session import session_scope
-from magsea.errors import InputError, MagseaError, NotFoundError
+from magsea.errors import ConflictError, InputError, MagseaError, NotFoundError
 
 router = APIRouter(tags=["sweeps"])
 log = logging.getLogger("magsea.api")
@@ -165,6 +167,31 @@ def get_sweep(
             "limit": limit,
             "rows": [r.data for r in rows],
         }
+    )
+
+
+@router.get(
+    "/sweeps/{sweep_id}/export.csv",
+    summary="Export every row of a sweep as CSV",
+    response_class=Response,
+    responses={200: {"content": {"text/csv": {}}, "description": "CSV"}} | errors(404, 409, 422),
+)
+def export_sweep_csv(sweep_id: Id, session: SessionDep) -> Response:
+    """All rows of a finished sweep, one line per design, units in the column names."""
+    record = repo.get_sweep(session, sweep_id=sweep_id)
+    if record.status != "done":
+        msg = f"Sweep {sweep_id} is {record.status}; only a finished sweep can be exported."
+        raise ConflictError(msg, field="status", value=record.status)
+    rows = [r.data for r in repo.list_sweep_rows(session, sweep_id=sweep_id, limit=None)]
+    buf = io.StringIO()
+    columns = list(rows[0]) if rows else []
+    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return Response(
+        buf.getvalue(),
+        media_type="text/csv",
+        headers={"Content-Disposition": f'attachment; filename="sweep-{sweep_id}.csv"'},
     )
 
 
