@@ -22,6 +22,7 @@ import asyncio
 import json
 import multiprocessing as mp
 import os
+import resource
 import socket
 import sys
 import tempfile
@@ -45,7 +46,7 @@ from magsea.db.migrate import upgrade
 from magsea.db.session import make_engine, make_session_factory
 
 
-def client_process(url: str, n: int, seconds: float, out: mp.Queue) -> None:
+def client_process(url: str, n: int, seconds: float, out: mp.Queue, deflate: bool) -> None:
     """Run ``n`` websocket clients for ``seconds``; report ids and latencies."""
     from websockets.asyncio.client import connect
 
@@ -53,7 +54,8 @@ def client_process(url: str, n: int, seconds: float, out: mp.Queue) -> None:
         ids: list[int] = []
         lat: list[float] = []
         dropped = 0
-        async with connect(url, max_size=None) as ws:
+        compression = "deflate" if deflate else None
+        async with connect(url, max_size=None, compression=compression) as ws:
             deadline = time.monotonic() + seconds
             while time.monotonic() < deadline:
                 try:
@@ -146,6 +148,11 @@ def main() -> int:
         help="change the scheduling priority of this run (e.g. -10 on a shared machine; "
         "needs privileges); the client process inherits it",
     )
+    parser.add_argument(
+        "--no-deflate",
+        action="store_true",
+        help="clients do not offer permessage-deflate (browsers always do)",
+    )
     args = parser.parse_args()
     if args.nice:
         os.nice(args.nice)
@@ -176,14 +183,21 @@ def main() -> int:
     print(
         f"bench: {args.rate:g} lines/s for {args.seconds:g} s, {args.clients} websocket "
         f"clients, SQLite (WAL), {mp.cpu_count()} cores, load average "
-        f"{os.getloadavg()[0]:.1f} at the start, nice {os.nice(0)}",
+        f"{os.getloadavg()[0]:.1f} at the start, nice {os.nice(0)}, "
+        f"permessage-deflate {'off' if args.no_deflate else 'on'}",
         flush=True,
     )
     ctx = mp.get_context("spawn")
     out: mp.Queue = ctx.Queue()
     proc = ctx.Process(
         target=client_process,
-        args=(f"ws://127.0.0.1:{port}/api/bench/stream", args.clients, args.seconds + 2.0, out),
+        args=(
+            f"ws://127.0.0.1:{port}/api/bench/stream",
+            args.clients,
+            args.seconds + 2.0,
+            out,
+            not args.no_deflate,
+        ),
     )
     proc.start()
     while len(acq._subscribers) < args.clients:
@@ -202,11 +216,15 @@ def main() -> int:
     # Rows written before pyserial opened the port are flushed by the open (as with a
     # real board): count only what the board writes while the port is open.
     written0, stored0 = quiesce()
+    acq.stats.latencies_s.clear()
     emu.resume()
     t_start = time.monotonic()
+    cpu0 = resource.getrusage(resource.RUSAGE_SELF)
     time.sleep(args.seconds)
+    cpu1 = resource.getrusage(resource.RUSAGE_SELF)
     elapsed = time.monotonic() - t_start
     written, stored = quiesce()
+    cpu_s = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
     results = out.get(timeout=120)
     proc.join(30)
 
@@ -248,6 +266,10 @@ def main() -> int:
         f"p99/target = {pct(lat, 99) / 20.0:.2f}"
     )
 
+    print(
+        f"server process CPU (board emulator included): {100 * cpu_s / elapsed:.0f} % of one "
+        f"core, {1e6 * cpu_s / max(written - written0, 1):.0f} us per line"
+    )
     stage = np.asarray(acq.stats.latencies_s)
     print(
         f"  of which serial read -> committed and queued for the clients: p50 "
