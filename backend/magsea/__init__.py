@@ -1,3 +1,3 @@
-"""magsea: design studio and test-bench dashboard for magnetic non-linear series elastic actuators."""
+"""magsea: design studio and test-bench dashboard for magnetic non-linear SEAs."""
 
 __version__ = "0.1.0"
