@@ -83,16 +83,19 @@ class Subscriber:
         self.status: str | None = None
         self.closed = False
 
-    def push(self, items: Sequence[str]) -> None:
+    def push(self, items: Sequence[str], *, notify: bool = True) -> bool:
+        """Queue readings; return whether the client must be woken (done here if
+        ``notify``, else by the caller with :func:`wake_all`)."""
         with self._lock:
             overflow = len(self._items) + len(items) - (self._items.maxlen or 0)
             if overflow > 0:
                 self.dropped += overflow
             self._items.extend(items)
-            notify = not self._flagged
+            wake = not self._flagged
             self._flagged = True
-        if notify:
+        if wake and notify:
             self._notify()
+        return wake
 
     def push_status(self, status_json: str) -> None:
         with self._lock:
@@ -109,6 +112,10 @@ class Subscriber:
     def wake(self) -> None:
         self._notify()
 
+    @property
+    def loop(self) -> asyncio.AbstractEventLoop:
+        return self._loop
+
     async def wait(self) -> None:
         await self._event.wait()
         self._event.clear()
@@ -122,6 +129,21 @@ class Subscriber:
             self._flagged = False
             self.delivered += len(items)
             return items, status, self.dropped
+
+
+def wake_all(subscribers: Sequence[Subscriber]) -> None:
+    """Wake many clients with one call per event loop (one self-pipe write, not one each)."""
+    by_loop: dict[asyncio.AbstractEventLoop, list[Subscriber]] = {}
+    for sub in subscribers:
+        by_loop.setdefault(sub.loop, []).append(sub)
+    for loop, subs in by_loop.items():
+        with contextlib.suppress(RuntimeError):  # the loop is closed: its clients are gone
+            loop.call_soon_threadsafe(_set_events, [s._event for s in subs])
+
+
+def _set_events(events: list[asyncio.Event]) -> None:
+    for event in events:
+        event.set()
 
 
 class Collector:
@@ -585,8 +607,7 @@ class Acquisition:
         with self._lock:
             subs = list(self._subscribers)
             collectors = list(self._collectors)
-        for sub in subs:
-            sub.push(encoded)
+        wake_all([sub for sub in subs if sub.push(encoded, notify=False)])
         for col in collectors:
             col.add(rows)
         now = time.monotonic()

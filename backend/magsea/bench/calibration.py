@@ -427,8 +427,13 @@ class SpikeFilter:
         self._window: deque[float] = deque(maxlen=3)
 
     def update(self, value: float) -> float:
-        self._window.append(float(value))
-        return float(np.median(self._window))
+        w = self._window
+        w.append(float(value))
+        if len(w) < 3:
+            return sum(w) / len(w)
+        a, b, c = w
+        # The median of three without numpy: this runs for every reading.
+        return max(min(a, b), min(max(a, b), c))
 
     def reset(self) -> None:
         self._window.clear()
@@ -494,9 +499,10 @@ class DriftWatch:
         if len(self._values) < self.window:
             self._last = replace(self._last, since_tare_s=since)
             return self._last
-        v = np.asarray(self._values)
-        steady = float(v.max() - v.min()) <= self.steady_band_nm
-        level = float(np.median(v))
+        ordered = sorted(self._values)
+        steady = ordered[-1] - ordered[0] <= self.steady_band_nm
+        mid = len(ordered) // 2
+        level = ordered[mid] if len(ordered) % 2 else 0.5 * (ordered[mid - 1] + ordered[mid])
         if not (steady and abs(level) <= self.rest_band_nm):
             self._last = replace(self._last, at_rest=False, since_tare_s=since)
             return self._last
