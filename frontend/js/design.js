@@ -3,7 +3,7 @@
 
 import "./layout.js";
 import { api, clearErrors, debounce, download, showError } from "./api.js";
-import { baseLayout, COLORS, draw, line, linspace, naturalSpline, placeholder, points, toDeg } from "./plots.js";
+import { baseLayout, COLORS, draw, line, placeholder, points, toDeg } from "./plots.js";
 import { describeField, el, fmt, readFields, writeFields } from "./units.js";
 
 const PRESET = "okken2021-prototype";
@@ -306,10 +306,10 @@ function renderForceCurve(curve) {
   const design = curve.design || {};
   // The largest gap the model needs: the far side at full deflection, 2 R2 sin(alpha).
   const needed = 2 * design.outer_radius_m * Math.sin(design.free_travel_rad);
-  if (fc.gaps_m && fc.gaps_m.length >= 2) {
-    const f = naturalSpline(fc.gaps_m, fc.forces_n);
-    const gaps = linspace(0, Math.max(fc.gaps_m[fc.gaps_m.length - 1], needed || 0), 300);
-    traces.push(line(gaps.map((g) => g * 1e3), gaps.map((g) => f(g) * scale), "spline, linear beyond the data", { color: COLORS[0] }));
+  // The curve as the model evaluates it, sampled by the server (spline, linear extension, clamp).
+  if (curve.force_spline && curve.force_spline.gap_m) {
+    const s = curve.force_spline;
+    traces.push(line(s.gap_m.map((g) => g * 1e3), s.force_n, "spline, linear beyond the data", { color: COLORS[0] }));
   }
   const shapes = Number.isFinite(needed)
     ? [{ type: "line", xref: "x", yref: "paper", x0: needed * 1e3, x1: needed * 1e3, y0: 0, y1: 1, line: { color: "#8c959f", dash: "dot", width: 1 } }]

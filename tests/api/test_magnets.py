@@ -147,3 +147,11 @@ def test_physics_bad_grade_is_422(client: httpx.Client, check_error: Callable) -
     body = {"width_m": 0.012, "length_m": 0.03, "height_m": 0.012, "grade": "N99"}
     assert "N52" in check_error(client.post("/api/magnets/physics", json=body), 422,
                                 field="grade")["message"]  # fmt: skip
+
+
+def test_datasets_carry_the_evaluated_curve(client: httpx.Client) -> None:
+    kj = next(d for d in client.get("/api/magnets").json() if d["source"] == "kj-table")
+    spline = kj["spline"]
+    assert len(spline["gap_m"]) == 121
+    curve = kj_30x12x12_n52().with_scale(kj["scale"])
+    assert_allclose(spline["force_n"], curve.force_n(np.asarray(spline["gap_m"])))

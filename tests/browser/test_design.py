@@ -32,7 +32,7 @@ def test_prototype_curves_requirements_and_fit(page, ui) -> None:
     assert page.locator("#fit-table tbody tr").count() == 6
     assert "torque rmse [Nm]" in page.locator("#fit-errors").inner_text()
     # Force curve: the 17 K&J points and the spline.
-    assert ui.plot_points(page, "force-plot")[0] == 17
+    assert ui.plot_points(page, "force-plot")[:2] == [17, 201]  # data and evaluated spline
     ui.screenshot(page, "design-1280")
 
 

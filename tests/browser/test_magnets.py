@@ -16,7 +16,8 @@ def test_datasets_upload_with_row_errors_and_physics(page, ui, server, console) 
     page.wait_for_selector("#datasets-table tbody tr")
     assert page.locator("#datasets-table tbody tr").count() >= 2
     ui.wait_traces(page, "force-plot")
-    assert ui.plot_points(page, "force-plot") == [17]  # the K&J table
+    # the K&J table and the curve the model evaluates through it, sampled by the server
+    assert ui.plot_points(page, "force-plot") == [17, 121]
     # A CSV whose third data row has a negative force: the preview marks that row.
     page.fill("input[name=name]", "bench pair")
     page.fill("#csv-text", BAD_CSV)

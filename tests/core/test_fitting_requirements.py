@@ -94,3 +94,11 @@ def test_report_has_the_cli_and_api_keys():
         "torque_range_nm",
         "dynamic_range",
     } <= set(d["metrics"])
+
+
+def test_report_samples_the_force_curve_the_model_uses():
+    design = get_preset("okken2021-prototype")
+    s = element_report(design, points=11).to_dict()["force_spline"]
+    assert s["gap_m"][0] == 0.0
+    assert_allclose(s["gap_m"][-1], max(design.force_curve.gaps_m[-1], design.max_gap_m))
+    assert_allclose(s["force_n"], design.force_curve.force_n(np.asarray(s["gap_m"])))

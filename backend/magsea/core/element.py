@@ -203,6 +203,11 @@ class ElementDesign:
         """Radial magnet length b = R2 - R1, m."""
         return self.outer_radius_m - self.inner_radius_m
 
+    @property
+    def max_gap_m(self) -> float:
+        """Largest gap the model evaluates: the far side at full deflection, 2 R2 sin(alpha)."""
+        return 2.0 * self.outer_radius_m * math.sin(self.free_travel_rad)
+
     def validate(self) -> None:
         """Check the design; raise :class:`DesignError` naming the field and range."""
         if self.magnet_type not in MAGNET_TYPES:

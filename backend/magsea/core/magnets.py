@@ -170,6 +170,42 @@ class ForceCurve:
         x = np.maximum(np.asarray(gap_m, dtype=float), 0.0)
         return np.asarray(self.piecewise()(x, nu=1), dtype=float)
 
+    def sample(
+        self, max_gap_m: float | None = None, points: int = 201
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The evaluated curve on an even grid from 0, for plots.
+
+        Parameters
+        ----------
+        max_gap_m : float, optional
+            Last gap in m (default: the last data point, or further when given).
+        points : int, optional
+            Number of gaps.
+
+        Returns
+        -------
+        gap_m, force_n : ndarray, shape (points,)
+            Gaps in m and the scaled, extended, clamped force in N.
+
+        Examples
+        --------
+        >>> g, f = okken2021_force_curve().sample(0.02, 5)
+        >>> float(g[-1]), bool(f[0] > f[-1] > 0)
+        (0.02, True)
+        """
+        end = float(self.gaps_m[-1]) if max_gap_m is None else float(max_gap_m)
+        if not (math.isfinite(end) and end > 0):
+            raise input_error("max_gap_m", "be a finite number larger than 0", max_gap_m)
+        if not 2 <= points <= 10_001:
+            raise input_error("points", "lie in [2, 10001]", points)
+        gaps = np.linspace(0.0, end, points)
+        return gaps, self.force_n(gaps)
+
+    def sample_dict(self, max_gap_m: float | None = None, points: int = 201) -> dict[str, Any]:
+        """:meth:`sample` as ``{"gap_m": [...], "force_n": [...]}``."""
+        gaps, forces = self.sample(max_gap_m, points)
+        return {"gap_m": gaps.tolist(), "force_n": forces.tolist()}
+
     # -- derived curves -----------------------------------------------------------
     def with_scale(self, scale: float) -> ForceCurve:
         """The same points with another scale factor.

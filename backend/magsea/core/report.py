@@ -34,7 +34,9 @@ class ElementReport:
 
         Keys: ``deflection_rad``, ``torque_nm``, ``stiffness_nm_per_rad``, ``method``,
         ``metrics``, ``requirements`` (list of verdicts), ``requirement_set``,
-        ``all_requirements_passed``, ``fit`` and, unless excluded, ``design``.
+        ``all_requirements_passed``, ``fit``, ``force_spline`` (the evaluated force
+        curve, ``gap_m`` and ``force_n``, from contact to the largest gap the model uses)
+        and, unless excluded, ``design``.
         Non-finite numbers become None.
         """
         out: dict[str, Any] = self.curve.to_dict()
@@ -43,6 +45,10 @@ class ElementReport:
         out["requirement_set"] = self.requirement_set
         out["all_requirements_passed"] = all(v.passed for v in self.verdicts)
         out["fit"] = _finite(self.fit.to_dict())
+        curve = self.design.force_curve
+        out["force_spline"] = curve.sample_dict(
+            max(float(curve.gaps_m[-1]), self.design.max_gap_m), 201
+        )
         if include_design:
             out["design"] = self.design.to_dict()
         return out

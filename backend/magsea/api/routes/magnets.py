@@ -20,6 +20,7 @@ from magsea.api.schemas.magnets import (
     MagnetDataset,
     MagnetPhysicsIn,
     dataset_out,
+    spline_of,
 )
 from magsea.core.magnets import ForceCurve, box_pair_force_curve, force_curve_from_csv
 from magsea.db import repo
@@ -222,4 +223,5 @@ def magnets_physics(
         forces_n=data["forces_n"],
         magnet_size_m=data["magnet_size_m"],
         remanence_t=data["remanence_t"],
+        spline=spline_of(data["gaps_m"], data["forces_n"], curve.scale),
     )

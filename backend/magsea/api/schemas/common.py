@@ -91,3 +91,10 @@ class FastJSONResponse(JSONResponse):
 
     def render(self, content: Any) -> bytes:
         return pydantic_core.to_json(content)
+
+
+class ForceSample(BaseModel):
+    """A force curve evaluated on an even grid of gaps."""
+
+    gap_m: list[float]
+    force_n: list[float]

@@ -7,7 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from magsea.api.schemas.common import MAX_ID, StrictModel
+from magsea.api.schemas.common import MAX_ID, ForceSample, StrictModel
 from magsea.api.schemas.magnets import ForceCurveIn
 
 PRESET_EXAMPLE = {"preset": "okken2021-prototype", "design": {"outer_radius_m": 0.065}}
@@ -133,3 +133,7 @@ class ElementCurveOut(BaseModel):
     requirement_set: str = Field(description="Name of the requirement set used.")
     requirements: list[Verdict]
     all_requirements_passed: bool = Field(description="True when every requirement passes.")
+    force_spline: ForceSample = Field(
+        description="The force curve as the model evaluates it (spline, linear extension, "
+        "clamped at 0, scaled), from contact to the largest gap used."
+    )

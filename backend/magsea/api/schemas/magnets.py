@@ -5,9 +5,12 @@ from __future__ import annotations
 import datetime as dt
 from typing import Any
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from magsea.api.schemas.common import StrictModel
+from magsea.api.schemas.common import ForceSample, StrictModel
+from magsea.core.magnets import ForceCurve
+from magsea.errors import InputError
 
 MAX_POINTS = 2000
 
@@ -69,6 +72,11 @@ class MagnetDataset(BaseModel):
     magnet_size_m: list[float] | None = None
     remanence_t: float | None = None
     builtin: bool = False
+    spline: ForceSample | None = Field(
+        default=None,
+        description="The curve as the model evaluates it (spline, linear extension, "
+        "clamped at 0, scaled), 0 to 1.3 x the last gap.",
+    )
     created_at: dt.datetime | None = None
     updated_at: dt.datetime | None = None
 
@@ -104,6 +112,15 @@ class MagnetPhysicsIn(StrictModel):
     )
 
 
+def spline_of(gaps_m: list[float], forces_n: list[float], scale: float) -> ForceSample | None:
+    """The evaluated curve of stored points (None if they are not a valid curve)."""
+    try:
+        curve = ForceCurve(np.asarray(gaps_m), np.asarray(forces_n), scale=scale)
+    except InputError:
+        return None
+    return ForceSample(**curve.sample_dict(1.3 * float(curve.gaps_m[-1]), 121))
+
+
 def dataset_out(record: Any) -> MagnetDataset:
     """Build the response from an ORM row."""
     params = record.parameters or {}
@@ -119,6 +136,7 @@ def dataset_out(record: Any) -> MagnetDataset:
         magnet_size_m=params.get("magnet_size_m"),
         remanence_t=params.get("remanence_t"),
         builtin=record.builtin,
+        spline=spline_of(record.gaps_m, record.forces_n, record.scale),
         created_at=record.created_at,
         updated_at=record.updated_at,
     )
