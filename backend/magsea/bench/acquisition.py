@@ -235,6 +235,12 @@ class Acquisition:
         The firmware's conversion constants.
     subscriber_queue : int, optional
         Readings each display client may fall behind before the oldest are dropped.
+    batch_max : int, optional
+        Most lines per database transaction.
+    coalesce_s : float, optional
+        How long the writer gathers lines after the first one before committing.
+    check_torque : bool, optional
+        Reject rows whose torque does not follow from their mV (see ``parse_line``).
     """
 
     def __init__(
@@ -250,6 +256,7 @@ class Acquisition:
         constants: FirmwareConstants = FIRMWARE,
         subscriber_queue: int = 2000,
         batch_max: int = 1000,
+        coalesce_s: float = 0.002,
         check_torque: bool = True,
     ) -> None:
         self._factory = session_factory
@@ -266,6 +273,7 @@ class Acquisition:
         self.check_torque = check_torque
         self._subscriber_queue = subscriber_queue
         self._batch_max = batch_max
+        self._coalesce_s = coalesce_s
         self._queue: queue.Queue[tuple[dict[str, Any], float] | None] = queue.Queue()
         self._source: SerialSource | None = None
         self._port_name: str | None = None
@@ -537,9 +545,18 @@ class Acquisition:
                 batch: list[tuple[dict[str, Any], float]] = []
             else:
                 batch = [item]
-            while len(batch) < self._batch_max:
+            # Gather what arrives within the coalescing window: one commit and one message
+            # per client for several lines instead of one each (it costs at most that
+            # window of latency and saves most of the per-batch work).
+            deadline = time.monotonic() + self._coalesce_s
+            while len(batch) < self._batch_max and not stopping:
+                remaining = deadline - time.monotonic()
                 try:
-                    nxt = self._queue.get_nowait()
+                    nxt = (
+                        self._queue.get(timeout=remaining)
+                        if remaining > 0
+                        else (self._queue.get_nowait())
+                    )
                 except queue.Empty:
                     break
                 if nxt is None:
