@@ -197,3 +197,23 @@ def migrated_engine(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[
             with admin.connect() as conn:
                 conn.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
             admin.dispose()
+
+
+@pytest.fixture(autouse=True)
+def no_leaked_threads() -> Iterator[None]:
+    """Every bench thread (emulator, serial reader, writer, test server) ends with its test."""
+    before = set(threading.enumerate())
+    yield
+    names = ("magsea-", "test-uvicorn")
+
+    def leaked() -> list[threading.Thread]:
+        return [
+            t
+            for t in threading.enumerate()
+            if t not in before and t.is_alive() and t.name.startswith(names)
+        ]
+
+    deadline = time.monotonic() + 10.0
+    while leaked() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert not leaked(), f"threads left running: {[t.name for t in leaked()]}"
