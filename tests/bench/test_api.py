@@ -104,6 +104,7 @@ def test_tare_creates_a_calibration_that_zeroes_the_readings(make_server: MakeSe
     assert r.status_code == 200, r.text
     cal = r.json()["calibration"]
     assert cal["kind"] == "firmware+tare" and cal["zero_offset_counts"] > 0
+    assert c.get("/api/bench/status").json()["drift"]["warning"] is None
     c.post("/api/bench/emulator/deflection", json={"deflection_deg": 6})
     before = c.get("/api/bench/status").json()["last_reading_id"]
     c.post("/api/bench/emulator/press")
@@ -409,3 +410,22 @@ def test_a_session_can_be_re_evaluated_with_another_calibration(make_server: Mak
     assert s["calibration_id"] is None
     r = c.delete(f"/api/bench/calibrations/{cal['id']}")
     assert r.status_code == 204
+
+
+def test_zero_drift_at_rest_warns_to_tare_again(make_server: MakeServer) -> None:
+    opts = bench_options(mode="stream", rate_hz=200.0, spike_probability=0.0)
+    srv = make_server(opts)
+    c = srv.client()
+    wait_until(lambda: c.get("/api/bench/status").json()["state"] == "connected")
+    r = c.post("/api/bench/tare", json={"count": 20})
+    assert r.status_code == 200, r.text
+    emu = srv.acquisition.emulator
+    emu.config.zero_error_nm = 0.2  # the bridge drifts away at rest
+    st = wait_until(lambda: (s := c.get("/api/bench/status").json())["drift"]["warning"] and s)
+    assert st["drift"]["at_rest"] and st["drift"]["drift_nm"] == pytest.approx(0.2, abs=0.02)
+    assert "tare again" in st["drift"]["warning"]
+    sid = c.post(
+        "/api/sessions", json={"element_label": "x", "capture_mode": "window", "window_s": 0.1}
+    ).json()["id"]
+    out = c.post(f"/api/sessions/{sid}/capture", json={}).json()
+    assert out["warnings"] and "drifted" in out["warnings"][0]

@@ -291,6 +291,8 @@ async def capture(
             )
             out = session_out(rec)
             out["captured"] = point_out(rec, point, sweep_directions(rec.protocol_deg))
+            drift = acq.drift.status.warning
+            out["warnings"] = [drift] if drift else []
             return out
 
     del deflection_deg
