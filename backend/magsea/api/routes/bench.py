@@ -1,5 +1,11 @@
 """/api/bench: ports, connection, live readings (REST and websocket), tare, calibrations
-and the emulator's controls."""
+and the emulator's controls.
+
+``WS /api/bench/stream`` sends ``{"type": "readings", "readings": [...], "dropped": n,
+"sent_at": t}`` (``dropped`` counts the readings this client lost because it read too
+slowly; ``sent_at`` is the server's clock) and ``{"type": "status", "status": {...}}``
+when the port's state changes. ``?queue=N`` sets the client's queue length.
+"""
 
 from __future__ import annotations
 
@@ -171,10 +177,9 @@ def readings(
     return ReadingsOut.model_validate({"readings": out, "last_id": out[-1]["id"] if out else since})
 
 
-@router.websocket("/bench/stream")
+@router.websocket("/bench/stream")  # messages: see the module docstring
 async def stream(websocket: WebSocket) -> None:
-    """Live readings: ``{"type": "readings", "readings": [...], "dropped": n, "sent_at": t}``
-    and ``{"type": "status", ...}`` messages. A slow client loses its oldest readings."""
+    """Live readings and status messages; a slow client loses its own oldest readings."""
     acq = get_context(websocket).services.get(SERVICE_NAME)
     await websocket.accept()
     if acq is None:
@@ -230,11 +235,12 @@ async def stream(websocket: WebSocket) -> None:
 @router.post(
     "/bench/tare",
     summary="Zero the load cell with the element at rest",
+    description="Median of the next (or the last) readings after a steadiness check, stored "
+    "as a new calibration (the active one's slope, the new zero) and applied from now on.",
     responses=errors(401, 409, 422, 503),
 )
 async def tare_route(body: TareIn, acq: AcquisitionDep, context: ContextDep) -> dict[str, Any]:
-    """Median of the next (or last) readings, after a steadiness check; stored as a new
-    calibration (the active one's slope, new zero) and applied from now on."""
+    """Tare from the median of steady readings; stored as a new calibration and applied."""
     if body.use_recent:
         rows = acq.recent_counts(body.count)
         if len(rows) < body.count:
@@ -289,14 +295,15 @@ def get_calibration(calibration_id: Id, session: SessionDep) -> dict[str, Any]:
 @router.post(
     "/bench/calibrations",
     summary="Fit and store a linear calibration from reference runs",
+    description="Each run is fitted and the lines are averaged; the report holds every run's "
+    "fit, the spread between the runs at the ends of the range and the residuals.",
     status_code=201,
     responses=errors(401, 422),
 )
 def create_calibration(
     body: CalibrationIn, session: SessionDep, context: ContextDep
 ) -> dict[str, Any]:
-    """Each run is fitted, the lines are averaged; the report holds every run's fit, the
-    spread between runs at the range ends and the residuals."""
+    """Fit every run, average the lines, report the fits, the spread and the residuals."""
     runs = []
     for run in body.runs:
         geometry = ArmGeometry(run.geometry.total_length_m, run.geometry.sensor_distance_m)

@@ -229,14 +229,15 @@ def delete_session(session_id: Id, session: SessionDep) -> None:
 @router.post(
     "/sessions/{session_id}/capture",
     summary="Capture the next position (or redo one)",
+    description="Button mode: the next firmware reading. Window mode: the spike-filtered "
+    "mean of the readings streamed during the session's window. The point is stored with "
+    "every reading behind it.",
     responses=errors(401, 404, 409, 422, 503),
 )
 async def capture(
     session_id: Id, body: CaptureIn, context: ContextDep, acq: AcquisitionDep
 ) -> dict[str, Any]:
-    """Button mode: the next firmware reading. Window mode: the spike-filtered mean of the
-    readings streamed during the session's window. The point is stored with every
-    reading behind it."""
+    """Capture a point from the next reading or a window of readings, keeping them all."""
 
     def prepare() -> tuple[int, float, str, float]:
         with session_scope(context.session_factory) as session:
@@ -357,6 +358,9 @@ def point_readings(session_id: Id, point_id: Id, session: SessionDep) -> list[di
 @router.get(
     "/sessions/{session_id}/analysis",
     summary="Torque, stiffness, asymmetry, hysteresis and the model comparison",
+    description="Odd polynomial fit and spline stiffness (Nm/rad) of the loading points, "
+    "per-branch stiffness, asymmetry, hysteresis (return sweep), and the linked design's "
+    "model curve with residuals and a fitted force-scale factor.",
     responses=errors(404, 422),
 )
 def analysis(
@@ -364,9 +368,7 @@ def analysis(
     session: SessionDep,
     degree: Annotated[int, Query(ge=1, le=25, description="Odd polynomial degree.")] = 11,
 ) -> dict[str, Any]:
-    """Odd polynomial fit and spline stiffness (Nm/rad) of the loading points, per-branch
-    stiffness, asymmetry, hysteresis (return sweep), the linked design's model curve with
-    residuals and a fitted force-scale factor."""
+    """Fit, stiffness, asymmetry, hysteresis and the model comparison of a session."""
     if degree % 2 == 0:
         raise InputError(
             f"Input degree must be odd for an odd polynomial; instead received {degree}.",
@@ -386,8 +388,7 @@ def analysis(
     responses=errors(404, 422),
 )
 def compare(body: CompareIn, session: SessionDep) -> dict[str, Any]:
-    """Change of base stiffness, max stiffness and non-linearity k_max/k_min against the
-    first session."""
+    """Change of base and max stiffness and of k_max/k_min against the first session."""
     if body.degree % 2 == 0:
         raise InputError(
             f"Input degree must be odd; instead received {body.degree}.",
