@@ -18,7 +18,6 @@ import asyncio
 import contextlib
 import json
 import logging
-import math
 import queue
 import threading
 import time
@@ -45,7 +44,7 @@ from magsea.bench.source import (
     port_allowed,
     system_ports,
 )
-from magsea.db.bench_models import BenchCalibration, BenchReading
+from magsea.db.bench_models import BenchReading
 from magsea.errors import ConflictError, DeviceError, InputError
 
 log = logging.getLogger("magsea.bench")
@@ -155,7 +154,6 @@ class Collector:
         self.readings: list[dict[str, Any]] = []
         self._lock = threading.Lock()
         self._event = asyncio.Event() if loop is not None else None
-        self._thread_event = threading.Event()
 
     def add(self, rows: Sequence[dict[str, Any]]) -> None:
         fresh = [r for r in rows if r["id"] > self.after_id and r["kind"] == "reading"]
@@ -163,7 +161,6 @@ class Collector:
             return
         with self._lock:
             self.readings.extend(fresh)
-        self._thread_event.set()
         if self._loop is not None and self._event is not None:
             with contextlib.suppress(RuntimeError):
                 self._loop.call_soon_threadsafe(self._event.set)
@@ -177,10 +174,6 @@ class Collector:
         self._event.clear()
         with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(self._event.wait(), timeout_s)
-
-    def wait_sync(self, timeout_s: float) -> None:
-        self._thread_event.wait(timeout_s)
-        self._thread_event.clear()
 
 
 @dataclass
@@ -428,7 +421,9 @@ class Acquisition:
         with self._lock:
             self._source = source
             self._port_name = (
-                EMULATOR_PORT if spec.identity == self._emulator_identity() else (spec.describe())
+                EMULATOR_PORT
+                if spec.identity == self._emulator_config.identity
+                else spec.describe()
             )
         source.start()
         return source.status
@@ -437,9 +432,6 @@ class Acquisition:
         """Block until the source reaches ``state`` (e.g. right after :meth:`connect`)."""
         source = self._source
         return source is not None and source.wait_for(state, timeout_s)  # type: ignore[arg-type]
-
-    def _emulator_identity(self) -> PortIdentity | None:
-        return self._emulator_config.identity
 
     def disconnect(self) -> None:
         """Close the port (everything received so far is stored or queued for storage)."""
@@ -712,47 +704,11 @@ class Acquisition:
         return rows[-n:]
 
 
-def load_active_calibration(
-    session: Session, calibration_id: int | None, constants: FirmwareConstants = FIRMWARE
-) -> ActiveCalibration:
-    """The calibration with ``calibration_id`` (the firmware's when None)."""
-    if calibration_id is None:
-        return ActiveCalibration(Calibration.firmware(constants), None)
-    rec = session.get(BenchCalibration, calibration_id)
-    if rec is None:
-        return ActiveCalibration(Calibration.firmware(constants), None)
-    return ActiveCalibration(calibration_from_record(rec), rec.id)
-
-
-def calibration_from_record(rec: BenchCalibration) -> Calibration:
-    return Calibration(
-        slope_nm_per_count=rec.slope_nm_per_count,
-        offset_nm=rec.offset_nm,
-        zero_offset_counts=rec.zero_offset_counts,
-        kind=rec.kind,
-    )
-
-
-def latency_percentiles(values: Sequence[float]) -> dict[str, float]:
-    """p50/p99/max of latencies in ms."""
-    if not values:
-        return {"p50_ms": math.nan, "p99_ms": math.nan, "max_ms": math.nan}
-    s = sorted(values)
-
-    def pct(p: float) -> float:
-        return 1000.0 * s[min(len(s) - 1, round(p * (len(s) - 1)))]
-
-    return {"p50_ms": pct(0.5), "p99_ms": pct(0.99), "max_ms": 1000.0 * s[-1]}
-
-
 __all__ = [
     "EMULATOR_PORT",
     "Acquisition",
     "ActiveCalibration",
     "Collector",
     "Subscriber",
-    "calibration_from_record",
-    "latency_percentiles",
-    "load_active_calibration",
     "reading_to_dict",
 ]

@@ -164,10 +164,6 @@ def get_readings(session: Session, *, reading_ids: Sequence[int]) -> list[BenchR
     return list(session.scalars(q.order_by(BenchReading.id)).all())
 
 
-def count_readings(session: Session) -> int:
-    return int(session.scalar(select(func.count(BenchReading.id))) or 0)
-
-
 # --- sessions --------------------------------------------------------------------------
 
 
@@ -393,7 +389,3 @@ def set_session_status(session: Session, *, bench_session: BenchSession, status:
     bench_session.finished_at = utcnow() if status == "finished" else None
     bench_session.updated_at = utcnow()
     session.flush()
-
-
-def point_reading_ids(session: Session, *, point: BenchSessionPoint) -> list[int]:
-    return [r.id for r in point.readings]
