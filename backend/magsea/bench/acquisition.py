@@ -169,9 +169,14 @@ class Collector:
         with self._lock:
             return list(self.readings)
 
-    async def wait_async(self, timeout_s: float) -> None:
+    def clear(self) -> None:
+        """Forget earlier wake-ups; call before :meth:`snapshot`, then :meth:`wait_async`."""
         assert self._event is not None
         self._event.clear()
+
+    async def wait_async(self, timeout_s: float) -> None:
+        """Wait for readings added since the last :meth:`clear` (or ``timeout_s``)."""
+        assert self._event is not None
         with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(self._event.wait(), timeout_s)
 
@@ -676,6 +681,7 @@ class Acquisition:
             start = time.monotonic()
             deadline = start + timeout_s
             while True:
+                col.clear()  # before the snapshot, so no reading added after it is missed
                 got = col.snapshot()
                 now = time.monotonic()
                 if count is not None and len(got) >= count:
