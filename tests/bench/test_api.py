@@ -429,3 +429,17 @@ def test_zero_drift_at_rest_warns_to_tare_again(make_server: MakeServer) -> None
     ).json()["id"]
     out = c.post(f"/api/sessions/{sid}/capture", json={}).json()
     assert out["warnings"] and "drifted" in out["warnings"][0]
+
+
+def test_connect_by_usb_identity_waits_for_that_board(make_server: MakeServer) -> None:
+    srv = make_server()
+    c = srv.client()
+    r = c.post("/api/bench/connect", json={"vid": 0x1366, "pid": 0x1015, "serial_number": "X1"})
+    assert r.status_code == 200
+    st = wait_until(lambda: (s := c.get("/api/bench/status").json())["error"] and s)
+    assert st["state"] == "reconnecting"
+    assert "No serial port with USB 1366:1015 serial X1 is present." in st["error"]
+    # The emulator's identity finds the emulator.
+    r = c.post("/api/bench/connect", json={"vid": 0x0D28, "pid": 0x0204})
+    st = wait_until(lambda: (s := c.get("/api/bench/status").json())["state"] == "connected" and s)
+    assert st["path"] == srv.acquisition.emulator.path
