@@ -200,7 +200,7 @@ def main() -> int:
         ),
     )
     proc.start()
-    while len(acq._subscribers) < args.clients:
+    while len(acq.subscriber_stats()) < args.clients:
         time.sleep(0.05)
 
     def quiesce() -> tuple[int, int]:

@@ -364,8 +364,8 @@ def test_websocket_fan_out_and_a_stalled_client(make_server: MakeServer) -> None
             return list(await asyncio.gather(_listen(srv.ws_url, 2.5), _listen(srv.ws_url, 2.5)))
 
         a, b = asyncio.run(both())
-        subs = list(srv.acquisition._subscribers)
-        dropped = max(s.dropped for s in subs)
+        clients = c.get("/api/bench/status").json()["subscribers"]
+        dropped = max(s["dropped"] for s in clients)
     finally:
         stalled.close()
     assert len(a) > 500 and len(b) > 500

@@ -476,7 +476,7 @@ class Acquisition:
         st["store_errors"] = self.stats.store_errors
         st["board_resets"] = self.stats.board_resets
         st["pending"] = self._queue.qsize()
-        st["subscribers"] = len(self._subscribers)
+        st["subscribers"] = self.subscriber_stats()
         st["drift"] = self.drift.status.to_dict()
         st["last_reading_id"] = self._last_id
         return st
@@ -637,6 +637,12 @@ class Acquisition:
         with self._lock:
             self._subscribers.add(sub)
         return sub
+
+    def subscriber_stats(self) -> list[dict[str, int]]:
+        """Per display client: readings delivered and dropped (it read too slowly)."""
+        with self._lock:
+            subs = list(self._subscribers)
+        return [{"delivered": s.delivered, "dropped": s.dropped} for s in subs]
 
     def unsubscribe(self, sub: Subscriber) -> None:
         with self._lock:
