@@ -1,10 +1,24 @@
-"""Suite-wide settings: deterministic hypothesis profile, no global state left behind."""
+"""Suite-wide fixtures: a deterministic hypothesis profile and the test databases.
+
+Database tests run on SQLite and, when ``MAGSEA_TEST_POSTGRES_URL`` names a server
+(``postgresql+psycopg://...``), on PostgreSQL too: each test gets a database of its own,
+dropped afterwards. Without the variable the PostgreSQL cases are skipped with a reason,
+unless ``MAGSEA_REQUIRE_POSTGRES=1`` (set by ``.ci/run``), which makes that a failure.
+"""
 
 from __future__ import annotations
 
 import os
+import uuid
+from collections.abc import Iterator
+from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, settings
+from sqlalchemy import text
+from sqlalchemy.engine import make_url
+
+from magsea.db.session import make_engine
 
 settings.register_profile(
     "magsea",
@@ -14,3 +28,40 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.too_slow],
 )
 settings.load_profile("magsea")
+
+
+def _missing(reason: str) -> None:
+    if os.environ.get("MAGSEA_REQUIRE_POSTGRES") == "1":
+        pytest.fail(f"MAGSEA_REQUIRE_POSTGRES=1: {reason}")
+    pytest.skip(reason)
+
+
+@pytest.fixture
+def postgres_url() -> Iterator[str]:
+    """A fresh database on the ``MAGSEA_TEST_POSTGRES_URL`` server, dropped afterwards."""
+    base = os.environ.get("MAGSEA_TEST_POSTGRES_URL")
+    if not base:
+        _missing("PostgreSQL tests need MAGSEA_TEST_POSTGRES_URL (postgresql+psycopg://...)")
+    assert base is not None
+    name = f"magsea_t_{uuid.uuid4().hex[:16]}"
+    admin = make_engine(base, isolation_level="AUTOCOMMIT")
+    try:
+        with admin.connect() as conn:
+            conn.execute(text(f'CREATE DATABASE "{name}"'))
+    except Exception as exc:
+        admin.dispose()
+        _missing(f"PostgreSQL server at {base} is not reachable: {exc}")
+    try:
+        yield make_url(base).set(database=name).render_as_string(hide_password=False)
+    finally:
+        with admin.connect() as conn:
+            conn.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+        admin.dispose()
+
+
+@pytest.fixture(params=["sqlite", pytest.param("postgresql", marks=pytest.mark.postgres)])
+def db_url(request: pytest.FixtureRequest, tmp_path: Path) -> str:
+    """The URL of an empty database of its own, on SQLite or PostgreSQL."""
+    if request.param == "sqlite":
+        return f"sqlite:///{(tmp_path / 'magsea.db').as_posix()}"
+    return str(request.getfixturevalue("postgres_url"))

@@ -3,20 +3,15 @@ on a fresh SQLite file per test, talked to with httpx and websockets."""
 
 from __future__ import annotations
 
-import os
-import uuid
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import httpx
 import pytest
-from sqlalchemy import text
-from sqlalchemy.engine import make_url
 
 from magsea.api.server import ServerThread
 from magsea.config import Settings
-from magsea.db.session import make_engine
 
 
 @pytest.fixture
@@ -69,31 +64,3 @@ def assert_error(response: httpx.Response, status: int, *, field: str | None = N
 def check_error() -> Callable[..., dict]:
     """:func:`assert_error` as a fixture (test modules cannot import conftest)."""
     return assert_error
-
-
-@pytest.fixture
-def postgres_url() -> Iterator[str]:
-    """A fresh database on the MAGSEA_TEST_POSTGRES_URL server, dropped afterwards.
-
-    Skipped without the variable, unless MAGSEA_REQUIRE_POSTGRES=1 (then it fails).
-    """
-    base = os.environ.get("MAGSEA_TEST_POSTGRES_URL")
-    required = os.environ.get("MAGSEA_REQUIRE_POSTGRES") == "1"
-    if not base:
-        if required:
-            pytest.fail("MAGSEA_REQUIRE_POSTGRES=1 but MAGSEA_TEST_POSTGRES_URL is not set")
-        pytest.skip("PostgreSQL tests need MAGSEA_TEST_POSTGRES_URL (postgresql+psycopg://...)")
-    name = f"magsea_api_{uuid.uuid4().hex[:16]}"
-    admin = make_engine(base, isolation_level="AUTOCOMMIT")
-    try:
-        with admin.connect() as conn:
-            conn.execute(text(f'CREATE DATABASE "{name}"'))
-    except Exception as exc:
-        admin.dispose()
-        (pytest.fail if required else pytest.skip)(f"PostgreSQL at {base} unreachable: {exc}")
-    try:
-        yield make_url(base).set(database=name).render_as_string(hide_password=False)
-    finally:
-        with admin.connect() as conn:
-            conn.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
-        admin.dispose()

@@ -4,11 +4,9 @@ uvicorn server (the app with its SQLite file) in a thread."""
 from __future__ import annotations
 
 import asyncio
-import os
 import socket
 import threading
 import time
-import uuid
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,8 +15,7 @@ from typing import Any
 import httpx
 import pytest
 import uvicorn
-from sqlalchemy import Engine, text
-from sqlalchemy.engine import make_url
+from sqlalchemy import Engine
 
 from magsea.bench.emulator import BoardEmulator, EmulatorConfig
 from magsea.bench.service import BenchOptions
@@ -157,46 +154,15 @@ def run(coro: Any) -> Any:
     return asyncio.run(coro)
 
 
-def _postgres_url() -> str | None:
-    url = os.environ.get("MAGSEA_TEST_POSTGRES_URL")
-    if not url:
-        if os.environ.get("MAGSEA_REQUIRE_POSTGRES") == "1":
-            pytest.fail("MAGSEA_REQUIRE_POSTGRES=1 but MAGSEA_TEST_POSTGRES_URL is not set")
-        pytest.skip("PostgreSQL tests need MAGSEA_TEST_POSTGRES_URL (postgresql+psycopg://...)")
-    return url
-
-
-@pytest.fixture(params=["sqlite", pytest.param("postgresql", marks=pytest.mark.postgres)])
-def migrated_engine(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[Engine]:
+@pytest.fixture
+def migrated_engine(db_url: str) -> Iterator[Engine]:
     """An engine on a fresh, migrated database of its own: SQLite file or PostgreSQL."""
-    if request.param == "sqlite":
-        url = f"sqlite:///{(tmp_path / 'bench.db').as_posix()}"
-        admin = None
-        name = None
-    else:
-        base = _postgres_url()
-        assert base is not None
-        name = f"magsea_b_{uuid.uuid4().hex[:16]}"
-        admin = make_engine(base, isolation_level="AUTOCOMMIT")
-        try:
-            with admin.connect() as conn:
-                conn.execute(text(f'CREATE DATABASE "{name}"'))
-        except Exception as exc:
-            admin.dispose()
-            if os.environ.get("MAGSEA_REQUIRE_POSTGRES") == "1":
-                pytest.fail(f"PostgreSQL server at {base} is not reachable: {exc}")
-            pytest.skip(f"PostgreSQL server at {base} is not reachable: {exc}")
-        url = make_url(base).set(database=name).render_as_string(hide_password=False)
-    engine = make_engine(url)
+    engine = make_engine(db_url)
     try:
         upgrade(engine, MIGRATIONS)
         yield engine
     finally:
         engine.dispose()
-        if admin is not None:
-            with admin.connect() as conn:
-                conn.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
-            admin.dispose()
 
 
 @pytest.fixture(autouse=True)
