@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
@@ -71,6 +71,18 @@ class Settings(BaseSettings):
     emulator: bool | None = Field(
         default=None, description="Use the built-in load-cell emulator; default: no device given."
     )
+    emulator_mode: Literal["button", "stream"] = Field(
+        default="button",
+        description="button: one reading per (emulated) press, as the shipped firmware; "
+        "stream: readings at emulator_rate_hz.",
+    )
+    emulator_rate_hz: float | None = Field(
+        default=None, gt=0, le=10_000, description="Streaming rate; default the emulator's."
+    )
+    emulator_time_scale: float | None = Field(
+        default=None, gt=0, le=1, description="Speed-up of the firmware's 10 x 100 ms averaging."
+    )
+    emulator_seed: int | None = Field(default=None, description="Seed of the emulator's noise.")
 
     @field_validator(
         "database_url",
@@ -79,6 +91,9 @@ class Settings(BaseSettings):
         "serial_device",
         "api_token",
         "emulator",
+        "emulator_rate_hz",
+        "emulator_time_scale",
+        "emulator_seed",
         mode="before",
     )
     @classmethod

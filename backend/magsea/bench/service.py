@@ -1,15 +1,15 @@
 """The bench as an app service: started and stopped by the app's lifespan.
 
 ``magsea serve`` without a device uses the built-in emulator, through the same serial
-code path as a real board. The emulator's behaviour comes from :class:`BenchOptions`
-(environment: ``MAGSEA_EMULATOR_MODE``, ``MAGSEA_EMULATOR_RATE_HZ``,
-``MAGSEA_EMULATOR_TIME_SCALE``, ``MAGSEA_EMULATOR_SEED``); a test may put its own
-``BenchOptions`` in ``context.services["bench_options"]`` before the app starts.
+code path as a real board. The emulator's behaviour comes from the settings
+(``emulator_mode``, ``emulator_rate_hz``, ``emulator_time_scale``, ``emulator_seed``,
+i.e. ``MAGSEA_EMULATOR_MODE`` ... in the environment) through :class:`BenchOptions`; a
+test may put its own ``BenchOptions`` in ``context.services["bench_options"]`` before the
+app starts.
 """
 
 from __future__ import annotations
 
-import os
 import sys
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -21,7 +21,6 @@ from starlette.concurrency import run_in_threadpool
 from magsea.bench.acquisition import EMULATOR_PORT, Acquisition
 from magsea.bench.emulator import EmulatorConfig
 from magsea.bench.source import Backoff, PortLister, system_ports
-from magsea.errors import input_error
 
 SERVICE_NAME = "bench"
 
@@ -43,29 +42,16 @@ class BenchOptions:
     autoconnect: bool = True
 
     @classmethod
-    def from_env(cls) -> BenchOptions:
+    def from_settings(cls, settings: Any) -> BenchOptions:
+        """Options from :class:`magsea.config.Settings` (unset values keep the defaults)."""
         cfg = EmulatorConfig()
-        mode = os.environ.get("MAGSEA_EMULATOR_MODE")
-        if mode:
-            if mode not in ("button", "stream"):
-                raise input_error("MAGSEA_EMULATOR_MODE", "be 'button' or 'stream'", mode)
-            cfg.mode = mode  # type: ignore[assignment]
-        for env, attr in (
-            ("MAGSEA_EMULATOR_RATE_HZ", "rate_hz"),
-            ("MAGSEA_EMULATOR_TIME_SCALE", "time_scale"),
-        ):
-            text = os.environ.get(env)
-            if text:
-                try:
-                    setattr(cfg, attr, float(text))
-                except ValueError:
-                    raise input_error(env, "be a number", text) from None
-        seed = os.environ.get("MAGSEA_EMULATOR_SEED")
-        if seed:
-            try:
-                cfg.seed = int(seed)
-            except ValueError:
-                raise input_error("MAGSEA_EMULATOR_SEED", "be an integer", seed) from None
+        cfg.mode = settings.emulator_mode
+        if settings.emulator_rate_hz is not None:
+            cfg.rate_hz = settings.emulator_rate_hz
+        if settings.emulator_time_scale is not None:
+            cfg.time_scale = settings.emulator_time_scale
+        if settings.emulator_seed is not None:
+            cfg.seed = settings.emulator_seed
         cfg.validate()
         return cls(emulator=cfg)
 
@@ -89,7 +75,7 @@ def build_acquisition(context: Any, options: BenchOptions) -> Acquisition:
 @asynccontextmanager
 async def lifespan(app: Any, context: Any) -> AsyncIterator[Acquisition]:
     """Start the acquisition (and connect to the emulator or the configured device)."""
-    options = context.services.get("bench_options") or BenchOptions.from_env()
+    options = context.services.get("bench_options") or BenchOptions.from_settings(context.settings)
     acq = build_acquisition(context, options)
     previous_interval = sys.getswitchinterval()
     sys.setswitchinterval(min(previous_interval, SWITCH_INTERVAL_S))

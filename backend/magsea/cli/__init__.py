@@ -12,6 +12,8 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from pydantic import ValidationError
+
 from magsea import __version__
 from magsea.errors import MagseaError
 
@@ -52,6 +54,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except MagseaError as exc:
         print(f"magsea: error: {exc}", file=sys.stderr)
+        return 2
+    except ValidationError as exc:  # a bad setting (MAGSEA_* variable or option)
+        for err in exc.errors():
+            name = ".".join(str(p) for p in err["loc"]) or "settings"
+            env = f"MAGSEA_{name.upper()}"
+            print(
+                f"magsea: error: setting {name} ({env}) {err['msg'].lower()}; "
+                f"instead received {err.get('input')!r}.",
+                file=sys.stderr,
+            )
         return 2
     except BrokenPipeError:  # the reader went away (e.g. `| head`)
         sys.stderr.close()
