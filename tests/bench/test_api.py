@@ -117,6 +117,24 @@ def test_tare_creates_a_calibration_that_zeroes_the_readings(make_server: MakeSe
     assert reading["firmware_torque_nm"] == pytest.approx(model + 0.4, abs=0.02)
 
 
+def test_the_active_calibration_survives_a_restart(make_server: MakeServer) -> None:
+    first = make_server()
+    c = first.client()
+    wait_until(lambda: c.get("/api/bench/status").json()["state"] == "connected")
+    cal = c.post("/api/bench/tare", json={"count": 3, "press_emulator": True}).json()
+    cid = cal["calibration"]["id"]
+    assert c.get("/api/bench/status").json()["calibration_id"] == cid
+    first.stop()
+    second = make_server()
+    c2 = second.client()
+    assert c2.get("/api/bench/status").json()["calibration_id"] == cid
+    # choosing the firmware's calibration is remembered too
+    assert c2.post("/api/bench/calibration", json={"calibration_id": None}).is_success
+    second.stop()
+    third = make_server()
+    assert third.client().get("/api/bench/status").json()["calibration_id"] is None
+
+
 def test_tare_timeout_is_a_clear_error(make_server: MakeServer) -> None:
     srv = make_server()
     c = srv.client()

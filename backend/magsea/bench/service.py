@@ -21,6 +21,8 @@ from starlette.concurrency import run_in_threadpool
 from magsea.bench.acquisition import EMULATOR_PORT, Acquisition
 from magsea.bench.emulator import EmulatorConfig
 from magsea.bench.source import Backoff, PortLister, system_ports
+from magsea.db import bench_repo
+from magsea.db.session import session_scope
 
 SERVICE_NAME = "bench"
 
@@ -72,6 +74,14 @@ def build_acquisition(context: Any, options: BenchOptions) -> Acquisition:
     )
 
 
+def _restore_calibration(context: Any, acq: Acquisition) -> None:
+    """Apply the calibration that was active when the app last stopped."""
+    with session_scope(context.session_factory) as session:
+        rec = bench_repo.get_active_calibration(session)
+        if rec is not None:
+            acq.set_calibration(bench_repo.calibration_of(rec), rec.id)
+
+
 @asynccontextmanager
 async def lifespan(app: Any, context: Any) -> AsyncIterator[Acquisition]:
     """Start the acquisition (and connect to the emulator or the configured device)."""
@@ -80,6 +90,7 @@ async def lifespan(app: Any, context: Any) -> AsyncIterator[Acquisition]:
     previous_interval = sys.getswitchinterval()
     sys.setswitchinterval(min(previous_interval, SWITCH_INTERVAL_S))
     await run_in_threadpool(acq.start)
+    await run_in_threadpool(_restore_calibration, context, acq)
     context.services[SERVICE_NAME] = acq
     try:
         if options.autoconnect:

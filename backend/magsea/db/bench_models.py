@@ -180,3 +180,16 @@ class BenchSessionPoint(Base):
     readings: Mapped[list[BenchReading]] = relationship(
         secondary=bench_point_readings, order_by="BenchReading.id"
     )
+
+
+class BenchState(Base):
+    """Bench settings that outlive a restart, one row per key.
+
+    ``active_calibration``: ``{"calibration_id": int | None}`` (None is the firmware's).
+    """
+
+    __tablename__ = "bench_state"
+
+    key: Mapped[str] = mapped_column(String(64), primary_key=True)
+    value: Mapped[dict[str, Any]] = mapped_column(JSONType, default=dict)
+    updated_at: Mapped[dt.datetime] = mapped_column(UTCDateTime(), default=utcnow, onupdate=utcnow)

@@ -29,6 +29,7 @@ from magsea.db.bench_models import (
     BenchReading,
     BenchSession,
     BenchSessionPoint,
+    BenchState,
 )
 from magsea.errors import ConflictError, NotFoundError, input_error
 
@@ -42,6 +43,29 @@ def get_calibration(session: Session, *, calibration_id: int) -> BenchCalibratio
         msg = f"No calibration with id {calibration_id}."
         raise NotFoundError(msg, field="calibration_id", value=calibration_id)
     return rec
+
+
+_ACTIVE_CALIBRATION = "active_calibration"
+
+
+def get_active_calibration(session: Session) -> BenchCalibration | None:
+    """The calibration chosen last (None: the firmware's, or none was ever chosen).
+
+    A chosen calibration that was deleted since counts as None.
+    """
+    state = session.get(BenchState, _ACTIVE_CALIBRATION)
+    cid = (state.value or {}).get("calibration_id") if state is not None else None
+    return session.get(BenchCalibration, cid) if cid is not None else None
+
+
+def set_active_calibration(session: Session, *, calibration_id: int | None) -> None:
+    """Remember the calibration applied to incoming readings (None: the firmware's)."""
+    state = session.get(BenchState, _ACTIVE_CALIBRATION)
+    if state is None:
+        session.add(BenchState(key=_ACTIVE_CALIBRATION, value={"calibration_id": calibration_id}))
+    else:
+        state.value = {"calibration_id": calibration_id}
+    session.flush()
 
 
 def list_calibrations(session: Session) -> Sequence[BenchCalibration]:

@@ -270,6 +270,7 @@ async def tare_route(body: TareIn, acq: AcquisitionDep, context: ContextDep) -> 
             rec = bench_repo.create_tare_calibration(
                 session, parent_id=parent_id, tare=result, reading_ids=[r["id"] for r in rows]
             )
+            bench_repo.set_active_calibration(session, calibration_id=rec.id)
             acq.set_calibration(bench_repo.calibration_of(rec), rec.id)
             return {"tare": result.to_dict(), "calibration": calibration_out(rec)}
 
@@ -326,6 +327,7 @@ def create_calibration(
     result = calibrate(runs)
     rec = bench_repo.create_calibration(session, name=body.name, result=result, notes=body.notes)
     if body.activate:
+        bench_repo.set_active_calibration(session, calibration_id=rec.id)
         acq = context.services.get(SERVICE_NAME)
         if acq is not None:
             acq.set_calibration(result.calibration, rec.id)
@@ -357,10 +359,11 @@ def delete_calibration(calibration_id: Id, session: SessionDep, acq: Acquisition
 def activate_calibration(
     body: ActiveCalibrationIn, session: SessionDep, acq: AcquisitionDep
 ) -> dict[str, Any]:
-    """null selects the firmware's own calibration."""
+    """null selects the firmware's own calibration; the choice is kept across restarts."""
     rec = None
     if body.calibration_id is not None:
         rec = bench_repo.get_calibration(session, calibration_id=body.calibration_id)
+    bench_repo.set_active_calibration(session, calibration_id=rec.id if rec else None)
     acq.set_calibration(bench_repo.calibration_of(rec), rec.id if rec else None)
     return acq.status()
 
