@@ -1,4 +1,4 @@
-"""Property-based run of schemathesis against the live server's /openapi.json.
+"""Property-based run of schemathesis against the live server's /openapi.json (all routes).
 
 Every operation gets a few generated requests (schema-valid ones and ones that break
 it); the server must never answer 500 and every response must match its documented
@@ -47,7 +47,12 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerThread]:
         yield server
 
 
+# Operations that wait for the board's next readings (up to their timeout_s, a long poll
+# by design); tests/bench drives them with the emulator.
+WAITING = {("POST", "/api/bench/tare"), ("POST", "/api/sessions/{session_id}/capture")}
 STUDIO_PATHS = (
+    "/api/bench",
+    "/api/sessions",
     "/api/health",
     "/api/magnets",
     "/api/element",
@@ -84,7 +89,9 @@ def test_no_server_error_and_no_schema_violation(live: ServerThread) -> None:
     for result in schema.get_all_operations():
         operation = result.ok()
         if not operation.path.startswith(STUDIO_PATHS):
-            continue  # the bench routes drive a device and have their own tests (tests/bench)
+            continue
+        if (operation.method.upper(), operation.path) in WAITING:
+            continue
         count += 1
         for mode in MODES:
             name = f"{operation.method.upper()} {operation.path} [{mode.value}]"
@@ -95,5 +102,5 @@ def test_no_server_error_and_no_schema_violation(live: ServerThread) -> None:
                 assert mode is schemathesis.GenerationMode.NEGATIVE, name
             except (Exception, BaseExceptionGroup) as exc:  # collect every failure, then report
                 failures.append(f"{name}: {exc}")
-    assert count >= 25
+    assert count >= 55  # every operation but the two long polls
     assert failures == [], "\n\n".join(failures)
