@@ -32,7 +32,8 @@ def test_element_json_has_the_documented_keys(capsys):
         == len(data["stiffness_nm_per_rad"])
         == 201
     )
-    assert_allclose(data["metrics"]["base_stiffness_nm_per_rad"], 31.71, atol=0.01)
+    # SPEC §3: about 31.7 Nm/rad at rest
+    assert_allclose(data["metrics"]["base_stiffness_nm_per_rad"], 31.7, atol=0.05)
     assert data["metrics"]["dynamic_range"] > 2
     assert len(data["fit"]["coefficients"]) == 12
     assert all(v["passed"] for v in data["requirements"])

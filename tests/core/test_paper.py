@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import json
 
+import control
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 from magsea.cli import main
+from magsea.core.actuator import Plant
+from magsea.core.control import parse_controller
 from magsea.core.paper import PaperConfig, run_paper
+from magsea.core.simulate import linear_closed_loop
 
 SHORT = PaperConfig(sweep_duration_s=4.0, step_duration_s=0.015)
 
@@ -153,7 +157,9 @@ def test_cli_simulate_json_and_series(tmp_path, capsys):
     assert main(["simulate", "--plant", "linear:30", "--controller", "lqr:30",
                  "--scenario", "tracking:9", "--duration", "3", "--json"]) == 0  # fmt: skip
     d = json.loads(capsys.readouterr().out)
-    assert_allclose(d["metrics"]["bandwidth_hz"], 259.7, rtol=0.02)
+    # the -3 dB bandwidth python-control computes for the same closed loop
+    loop = linear_closed_loop(Plant.linear(30.0), parse_controller("lqr:30"))[0, 0]
+    assert_allclose(d["metrics"]["bandwidth_hz"], control.bandwidth(loop) / (2 * np.pi), rtol=0.02)
 
 
 def test_cli_bad_input_is_one_line_not_a_traceback(capsys):

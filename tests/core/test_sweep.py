@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
+import json
 import math
 import threading
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -126,7 +128,10 @@ def test_random_mode_is_reproducible_and_in_range(proto):
         base=proto, ranges={"n_arms": [2, 6], "free_travel_rad": [0.05, 0.2]}, samples=200, seed=7
     )
     a, b = run_sweep(spec).rows, run_sweep(spec).rows
-    assert a == b or all(x["index"] == y["index"] for x, y in zip(a, b, strict=True))
+    # every value equal, NaN of infeasible rows included (json spells NaN the same each time)
+    assert json.dumps(a) == json.dumps(b)
+    other = run_sweep(replace(spec, seed=8)).rows
+    assert [r["free_travel_rad"] for r in other] != [r["free_travel_rad"] for r in a]
     ns = {r["n_arms"] for r in a}
     assert ns <= {2, 3, 4, 5, 6} and len(ns) > 3
     assert all(0.05 <= r["free_travel_rad"] <= 0.2 for r in a)
