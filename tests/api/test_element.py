@@ -13,7 +13,6 @@ from numpy.testing import assert_allclose
 from magsea.cli import main
 from magsea.core.presets import get_preset
 from magsea.core.report import element_report
-from magsea.core.requirements import RequirementSet
 
 
 def test_preset_with_override_equals_the_core(client: httpx.Client) -> None:
@@ -123,7 +122,7 @@ def test_requirement_set_in_body_is_validated(client: httpx.Client, check_error:
             "requirements": {"requirements": [{"metric": "colour", "minimum": 1}]}}  # fmt: skip
     error = check_error(client.post("/api/element/curve", json=body), 422)
     assert error["field"].startswith("requirements")
-    assert RequirementSet  # the core type behind the stored sets
+    assert "colour" in error["message"]
 
 
 def test_presets_are_listed(client: httpx.Client) -> None:

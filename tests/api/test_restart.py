@@ -17,6 +17,17 @@ from magsea.db.session import make_engine, make_session_factory, session_scope
 POINTS = {"gaps_m": [0.0, 0.001, 0.002, 0.005], "forces_n": [100.0, 80.0, 60.0, 30.0]}
 
 
+def _wait_status(c: httpx.Client, url: str, leave: str | None = None, timeout: float = 60) -> str:
+    """Poll ``url`` until its status is final (or, with ``leave``, no longer ``leave``)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        status = c.get(url).json()["status"]
+        if (status != leave) if leave else status in ("done", "failed", "cancelled"):
+            return status
+        time.sleep(0.02)
+    raise AssertionError(f"{url} stayed {status} for {timeout} s")
+
+
 def test_data_is_there_after_a_restart(
     make_server: Callable[..., ServerThread], tmp_path: Path
 ) -> None:
@@ -28,8 +39,7 @@ def test_data_is_there_after_a_restart(
             json={"name": "kept", "preset": "okken2021-prototype", "magnet_id": dataset["id"]},
         ).json()
         sweep = c.post("/api/sweeps", json={"grid": {"n_arms": [2, 3]}}).json()
-        while c.get(f"/api/sweeps/{sweep['id']}").json()["status"] != "done":
-            time.sleep(0.05)
+        assert _wait_status(c, f"/api/sweeps/{sweep['id']}") == "done"
         magnets_before = c.get("/api/magnets").json()
     first.stop()
     assert (tmp_path / "data" / "magsea.db").is_file()
@@ -50,8 +60,7 @@ def test_a_sweep_running_at_shutdown_is_interrupted(
     with httpx.Client(base_url=first.url, timeout=60) as c:
         sweep_id = c.post("/api/sweeps", json=body).json()["id"]
         queued_id = c.post("/api/sweeps", json=body).json()["id"]
-        while c.get(f"/api/sweeps/{sweep_id}").json()["status"] == "queued":
-            time.sleep(0.01)
+        assert _wait_status(c, f"/api/sweeps/{sweep_id}", leave="queued") == "running"
     first.stop()
     second = make_server()
     with httpx.Client(base_url=second.url, timeout=60) as c:
@@ -95,8 +104,7 @@ def test_the_app_on_postgresql_keeps_data_across_a_restart(
         ).json()
         assert c.delete(f"/api/magnets/{dataset['id']}").status_code == 409
         sweep = c.post("/api/sweeps", json={"grid": {"n_arms": [2, 3, 4]}}).json()
-        while c.get(f"/api/sweeps/{sweep['id']}").json()["status"] != "done":
-            time.sleep(0.05)
+        assert _wait_status(c, f"/api/sweeps/{sweep['id']}") == "done"
     first.stop()
     second = make_server(database_url=postgres_url)
     with httpx.Client(base_url=second.url, timeout=60) as c:

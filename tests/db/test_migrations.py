@@ -8,29 +8,12 @@ from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
 from sqlalchemy import Engine, inspect
 
-from magsea.db import models  # noqa: F401  (registers the tables)
+from magsea.db import bench_models, models  # noqa: F401  (registers the tables)
 from magsea.db.base import Base
 from magsea.db.migrate import current_revision, downgrade, head_revision, upgrade
 
-TABLES = {
-    "magnet_datasets",
-    "requirement_sets",
-    "designs",
-    "sweeps",
-    "sweep_rows",
-    "simulation_runs",
-}
-
-
-def _import_all_models() -> None:
-    import importlib
-
-    for name in ("magsea.db.models", "magsea.db.bench_models"):
-        try:
-            importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name != name:
-                raise
+# Every table of the models, studio and bench alike.
+TABLES = set(Base.metadata.tables)
 
 
 def test_upgrade_head_creates_every_table_and_downgrade_base_drops_them(
@@ -48,7 +31,6 @@ def test_upgrade_head_creates_every_table_and_downgrade_base_drops_them(
 
 
 def test_models_and_migrations_agree(engine: Engine, migrations: Path) -> None:
-    _import_all_models()
     upgrade(engine, migrations)
     with engine.connect() as conn:
         context = MigrationContext.configure(
