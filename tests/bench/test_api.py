@@ -82,7 +82,7 @@ def test_unplug_and_replug_through_the_api(make_server: MakeServer) -> None:
     srv = make_server()
     c = srv.client()
     wait_until(lambda: c.get("/api/bench/status").json()["state"] == "connected")
-    old = c.get("/api/bench/status").json()["path"]
+    assert c.get("/api/bench/status").json()["path"] == srv.acquisition.emulator.path
     c.post("/api/bench/emulator/plug", json={"plugged": False})
     st = wait_until(
         lambda: (s := c.get("/api/bench/status").json())["state"] == "reconnecting" and s
@@ -91,7 +91,6 @@ def test_unplug_and_replug_through_the_api(make_server: MakeServer) -> None:
     new = c.post("/api/bench/emulator/plug", json={"plugged": True}).json()["path"]
     st = wait_until(lambda: (s := c.get("/api/bench/status").json())["state"] == "connected" and s)
     assert st["path"] == new and st["reconnects"] == 1
-    assert old is not None
 
 
 def test_tare_creates_a_calibration_that_zeroes_the_readings(make_server: MakeServer) -> None:
@@ -181,7 +180,7 @@ def test_guided_session_analysis_against_the_model(make_server: MakeServer) -> N
     srv = make_server()
     c = srv.client()
     d = c.post("/api/designs", json={"name": "prototype", "preset": "okken2021-prototype"})
-    assert d.status_code in (200, 201), d.text
+    assert d.status_code == 201, d.text
     r = c.post("/api/sessions", json={"design_id": d.json()["id"], "notes": "first run"})
     assert r.status_code == 201, r.text
     s = r.json()
@@ -223,7 +222,11 @@ def test_undo_redo_and_finish(make_server: MakeServer) -> None:
     r = c.post(f"/api/sessions/{sid}/capture", json={"press_emulator": True})
     assert r.status_code == 409 and "finished" in r.json()["error"]["message"]
     r = c.post(f"/api/sessions/{sid}/capture", json={"position_index": 9})
-    assert r.status_code in (409, 422)
+    assert r.status_code == 409 and "finished" in r.json()["error"]["message"]
+    # an open session refuses a position beyond its protocol, naming the range
+    assert c.post(f"/api/sessions/{sid}/reopen").is_success
+    r = c.post(f"/api/sessions/{sid}/capture", json={"position_index": 9})
+    assert r.status_code == 422 and "position_index must be within [0, 5]" in r.text
 
 
 def test_a_restart_mid_session_loses_no_point(make_server: MakeServer) -> None:
@@ -290,9 +293,13 @@ def test_window_capture_in_streaming_mode(make_server: MakeServer) -> None:
 
     worker = threading.Thread(target=capture)
     worker.start()
-    for delay in (0.15, 0.15):  # two isolated spikes inside the window
-        time.sleep(delay)
-        emu.inject(firmware_row(spike & 0xFFFFFF, spike))
+    # Once the capture collects, two isolated spikes (10 readings apart) fall in its window.
+    acq = srv.acquisition
+    wait_until(lambda: acq._collectors, timeout_s=10.0, step_s=0.002)  # no public signal
+    first = acq.stats.readings_stored
+    emu.inject(firmware_row(spike & 0xFFFFFF, spike))
+    wait_until(lambda: acq.stats.readings_stored >= first + 10, timeout_s=5.0, step_s=0.002)
+    emu.inject(firmware_row(spike & 0xFFFFFF, spike))
     worker.join(10)
     r = result["r"]
     assert r.status_code == 200, r.text

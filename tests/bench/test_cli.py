@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
 import pytest
 import serial
+import serial.tools.list_ports
 
 from magsea.bench.protocol import parse_line
 from magsea.cli import main
+from magsea.core.element import element_torque
+from magsea.core.presets import get_preset
 
 ENTRY = "import sys; from magsea.cli import main; sys.exit(main())"
 
@@ -33,7 +37,9 @@ def test_standalone_emulator_prints_its_path_and_answers_commands() -> None:
             row = port.readline()
         p = parse_line(row.rstrip(b"\r\n"))
         assert p.kind == "reading", row
-        assert p.firmware_torque_nm == pytest.approx(3.11, abs=0.02)
+        # the emulated board measures the prototype element's model torque at 5 deg
+        tau, _ = element_torque(get_preset("okken2021-prototype"), math.radians(5.0))
+        assert p.firmware_torque_nm == pytest.approx(float(tau), abs=0.02)
         proc.stdin.write("q\n")
         proc.stdin.flush()
         assert proc.wait(timeout=10) == 0
@@ -49,8 +55,10 @@ def test_standalone_emulator_prints_its_path_and_answers_commands() -> None:
 def test_bench_ports_lists_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["bench", "ports", "--json"]) == 0
     ports = json.loads(capsys.readouterr().out)
-    assert isinstance(ports, list)
-    assert all("path" in p and "vid" in p for p in ports)
+    # the ports pyserial lists, each with its USB identity
+    listed = serial.tools.list_ports.comports()
+    assert [p["path"] for p in ports] == [p.device for p in listed]
+    assert [(p["vid"], p["pid"]) for p in ports] == [(p.vid, p.pid) for p in listed]
 
 
 def test_bad_emulator_option_is_one_line_error(capsys: pytest.CaptureFixture[str]) -> None:

@@ -142,7 +142,7 @@ def test_unplug_and_replug_reconnects_by_identity(make_emulator: MakeEmulator) -
     src.start()
     try:
         assert src.wait_for("connected")
-        first_path = src.status.path
+        assert src.status.path == emu.path  # found by its USB identity
         emu.press()
         wait_until(lambda: len(lines.readings()) == 1)
         emu.unplug()  # the pty closes: the read fails
@@ -151,8 +151,7 @@ def test_unplug_and_replug_reconnects_by_identity(make_emulator: MakeEmulator) -
         emu.replug()
         wait_until(lambda: src.status.state == "connected")
         assert src.status.reconnects == 1
-        assert src.status.path == emu.path
-        assert first_path is not None
+        assert src.status.path == emu.path  # the new pty of the same board
         emu.press()
         wait_until(lambda: len(lines.readings()) == 2)
     finally:
