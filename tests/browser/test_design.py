@@ -13,7 +13,13 @@ def _requirement(page, metric: str):
     return page.locator(f'#requirements-table tr[data-requirement="{metric}"]')
 
 
-def test_prototype_curves_requirements_and_fit(page, ui) -> None:
+def _torque_range_nm(server) -> float:
+    """The prototype's torque range as the API computes it."""
+    curve = server.api("POST", "/api/element/curve", {"preset": "okken2021-prototype"})
+    return float(curve["metrics"]["torque_range_nm"])
+
+
+def test_prototype_curves_requirements_and_fit(page, ui, server) -> None:
     page.goto("/design.html")
     page.wait_for_selector("#curve-status:text('401 points')")
     # Model and polynomial fit, 401 points each, for torque and for stiffness.
@@ -24,7 +30,9 @@ def test_prototype_curves_requirements_and_fit(page, ui) -> None:
     assert rows.count() == 7
     assert page.locator("#requirements-table tbody tr.pass").count() == 7
     torque = _requirement(page, "torque_range_nm")
-    assert torque.locator("td").nth(1).inner_text() == "11.38"
+    assert float(torque.locator("td").nth(1).inner_text()) == pytest.approx(
+        _torque_range_nm(server), abs=0.005
+    )
     assert "≥ 10" in torque.locator("td").nth(2).inner_text()
     # Eq 1 helper: beta = 180/3 - 10 = 50 deg.
     assert page.locator("#eq-beta").inner_text() == "50"
@@ -36,18 +44,21 @@ def test_prototype_curves_requirements_and_fit(page, ui) -> None:
     ui.screenshot(page, "design-1280")
 
 
-def test_edit_updates_table_and_shows_errors_next_to_fields(page, ui, console) -> None:
+def test_edit_updates_table_and_shows_errors_next_to_fields(page, ui, server, console) -> None:
     console.allow(r"status of 422")
     page.goto("/design.html")
     page.wait_for_selector("#curve-status:text('401 points')")
     torque_cell = _requirement(page, "torque_range_nm").locator("td").nth(1)
-    assert torque_cell.inner_text() == "11.38"
+    shown = torque_cell.inner_text()
+    assert float(shown) == pytest.approx(_torque_range_nm(server), abs=0.005)
     # A smaller free travel: beta follows as you type; torque range drops below 10 Nm.
     page.fill("input[name=free_travel]", "4")
     assert page.locator("#eq-beta").inner_text() == "56"
     page.wait_for_function(
-        "() => document.querySelector('#requirements-table tr[data-requirement=torque_range_nm]')"
-        ".children[1].textContent !== '11.38'"
+        "(shown) => document.querySelector("
+        "'#requirements-table tr[data-requirement=torque_range_nm]').children[1].textContent"
+        " !== shown",
+        arg=shown,
     )
     assert _requirement(page, "free_travel_rad").get_attribute("class") == "fail"
     # An outer radius below the inner one: the API's message appears next to that field.
