@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import socket
 from collections.abc import Callable
+from pathlib import Path
 
 import httpx
 import pytest
@@ -10,9 +12,9 @@ from starlette.requests import HTTPConnection
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
-from magsea.api.deps import check_token, is_loopback
-from magsea.api.errors import UnauthorizedError
+from magsea.api.deps import is_loopback
 from magsea.api.server import ServerThread
+from magsea.config import Settings
 
 TOKEN = "s3cret-token"
 POINTS = {"gaps_m": [0.0, 0.001, 0.002, 0.005], "forces_n": [100.0, 80.0, 60.0, 30.0]}
@@ -64,14 +66,38 @@ def _conn(host: str, headers: list[tuple[bytes, bytes]], app: object) -> HTTPCon
     return HTTPConnection(scope)
 
 
-def test_remote_reads_need_the_token(guarded: ServerThread) -> None:
+def _outside_address() -> str | None:
+    """This machine's IPv4 address on its default route (not loopback), if it has one."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.connect(("192.0.2.1", 9))  # a UDP connect sends nothing; it only picks a route
+        except OSError:
+            return None
+        host = str(s.getsockname()[0])
+    return None if host.startswith("127.") or host == "0.0.0.0" else host
+
+
+def test_loopback_addresses_are_recognised(guarded: ServerThread) -> None:
     app = guarded.app
     assert is_loopback(_conn("127.0.0.1", [], app)) and is_loopback(_conn("::1", [], app))
-    remote = _conn("192.0.2.7", [], app)
-    assert not is_loopback(remote)
-    with pytest.raises(UnauthorizedError):
-        check_token(remote, changes_state=False, given=None)
-    check_token(remote, changes_state=False, given=TOKEN)
-    check_token(_conn("127.0.0.1", [], app), changes_state=False, given=None)
-    with pytest.raises(UnauthorizedError):
-        check_token(_conn("127.0.0.1", [], app), changes_state=True, given="wrong")
+    assert is_loopback(_conn("127.0.1.1", [], app))
+    assert not is_loopback(_conn("192.0.2.7", [], app))
+
+
+def test_remote_reads_need_the_token(tmp_path: Path) -> None:
+    """A real client on this machine's network address is not on the loopback interface."""
+    host = _outside_address()
+    if host is None:
+        pytest.skip("this machine has no network address outside the loopback interface")
+    settings = Settings(data_dir=tmp_path / "data", api_token=TOKEN)
+    with (
+        ServerThread(settings, host=host) as server,
+        httpx.Client(base_url=server.url, trust_env=False) as c,
+    ):
+        error = c.get("/api/magnets")
+        assert error.status_code == 401, error.text
+        assert "outside the loopback interface" in error.json()["error"]["message"]
+        good = {"Authorization": f"Bearer {TOKEN}"}
+        assert c.get("/api/magnets", headers=good).status_code == 200
+        wrong = {"Authorization": "Bearer wrong"}
+        assert c.get("/api/magnets", headers=wrong).status_code == 401
