@@ -128,8 +128,14 @@ def test_deflection_beyond_the_free_travel_is_refused(make_emulator: MakeEmulato
         emu.set_deflection(12.0)
 
 
-def _source(emu_list: list[BoardEmulator], spec: PortSpec, lines: Lines) -> SerialSource:
+def _source(
+    emu_list: list[BoardEmulator], spec: PortSpec, lines: Lines, listings: list[int] | None = None
+) -> SerialSource:
+    """A source on the emulators' ports; ``listings[0]`` counts how often it looked for ports."""
+
     def lister():
+        if listings is not None:
+            listings[0] += 1
         return [i for i in (e.port_info() for e in emu_list) if i is not None]
 
     return SerialSource(spec, lines, lister=lister, backoff=Backoff(initial_s=0.02, max_s=0.1))
@@ -164,15 +170,17 @@ def test_identity_never_connects_to_another_board(make_emulator: MakeEmulator) -
     other = make_emulator()
     other.config.identity = PortIdentity(0x0D28, 0x0204, "SOMEONE-ELSE")
     lines = Lines()
-    src = _source([ours, other], PortSpec(identity=ours.config.identity), lines)
+    listings = [0]
+    src = _source([ours, other], PortSpec(identity=ours.config.identity), lines, listings)
     src.start()
     try:
         assert src.wait_for("connected")
         assert src.status.path == ours.path
         ours.unplug()
         wait_until(lambda: src.status.state == "reconnecting")
-        time.sleep(0.3)  # several backoff rounds
-        assert src.status.state == "reconnecting"
+        seen = listings[0]
+        wait_until(lambda: listings[0] >= seen + 3)  # three more rounds of looking for it
+        assert src.status.state == "reconnecting" and src.status.connects == 1
         assert "No serial port with USB 0d28:0204 serial MAGSEA-EMULATOR" in (
             src.status.error or ""
         )
