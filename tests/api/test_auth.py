@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import socket
+import asyncio
 from collections.abc import Callable
 from pathlib import Path
 
@@ -12,6 +12,7 @@ from starlette.requests import HTTPConnection
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
+from magsea.api.app import create_app
 from magsea.api.deps import is_loopback
 from magsea.api.server import ServerThread
 from magsea.config import Settings
@@ -66,17 +67,6 @@ def _conn(host: str, headers: list[tuple[bytes, bytes]], app: object) -> HTTPCon
     return HTTPConnection(scope)
 
 
-def _outside_address() -> str | None:
-    """This machine's IPv4 address on its default route (not loopback), if it has one."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        try:
-            s.connect(("192.0.2.1", 9))  # a UDP connect sends nothing; it only picks a route
-        except OSError:
-            return None
-        host = str(s.getsockname()[0])
-    return None if host.startswith("127.") or host == "0.0.0.0" else host
-
-
 def test_loopback_addresses_are_recognised(guarded: ServerThread) -> None:
     app = guarded.app
     assert is_loopback(_conn("127.0.0.1", [], app)) and is_loopback(_conn("::1", [], app))
@@ -85,19 +75,23 @@ def test_loopback_addresses_are_recognised(guarded: ServerThread) -> None:
 
 
 def test_remote_reads_need_the_token(tmp_path: Path) -> None:
-    """A real client on this machine's network address is not on the loopback interface."""
-    host = _outside_address()
-    if host is None:
-        pytest.skip("this machine has no network address outside the loopback interface")
-    settings = Settings(data_dir=tmp_path / "data", api_token=TOKEN)
-    with (
-        ServerThread(settings, host=host) as server,
-        httpx.Client(base_url=server.url, trust_env=False) as c,
-    ):
-        error = c.get("/api/magnets")
-        assert error.status_code == 401, error.text
-        assert "outside the loopback interface" in error.json()["error"]["message"]
-        good = {"Authorization": f"Bearer {TOKEN}"}
-        assert c.get("/api/magnets", headers=good).status_code == 200
-        wrong = {"Authorization": "Bearer wrong"}
-        assert c.get("/api/magnets", headers=wrong).status_code == 401
+    """The whole app, started with its lifespan, sees a client outside the loopback
+    interface (an in-process ASGI connection from a documentation address: no traffic
+    leaves the process)."""
+    app = create_app(Settings(data_dir=tmp_path / "data", api_token=TOKEN, emulator=False))
+
+    async def scenario() -> None:
+        transport = httpx.ASGITransport(app=app, client=("203.0.113.9", 40000))
+        async with (
+            app.router.lifespan_context(app),
+            httpx.AsyncClient(transport=transport, base_url="http://magsea.example") as c,
+        ):
+            error = await c.get("/api/magnets")
+            assert error.status_code == 401, error.text
+            assert "outside the loopback interface" in error.json()["error"]["message"]
+            good = {"Authorization": f"Bearer {TOKEN}"}
+            assert (await c.get("/api/magnets", headers=good)).status_code == 200
+            wrong = {"Authorization": "Bearer wrong"}
+            assert (await c.get("/api/magnets", headers=wrong)).status_code == 401
+
+    asyncio.run(scenario())
