@@ -124,6 +124,31 @@ def test_long_simulation_is_a_job_with_progress(server: ServerThread, client: ht
     assert run["result"]["scenario"]["kind"] == "tracking"
 
 
+@pytest.mark.parametrize("k", [30.0, 300.0])
+def test_scheduled_on_a_linear_plant_uses_that_plants_stiffness(
+    client: httpx.Client, k: float
+) -> None:
+    """Okken (2021) §V: on the linear plants the gain-scheduled controller behaves like
+    the LQR tuned for that plant's stiffness; the API agrees with the core."""
+
+    def run(controller: dict) -> dict:
+        body = {
+            "plant": {"kind": "linear", "stiffness_nm_per_rad": k},
+            "controller": controller,
+            "scenario": {"kind": "step", "tau0_nm": 0.0, "tau1_nm": 1.0},
+        }
+        response = client.post("/api/simulations", json=body)
+        assert response.status_code == 201, response.text
+        return response.json()["result"]["metrics"]
+
+    scheduled = run({"kind": "scheduled"})
+    tuned = run({"kind": "lqr", "stiffness_nm_per_rad": k})
+    assert scheduled["rise_time_s"] == pytest.approx(tuned["rise_time_s"], rel=0.02)
+    assert scheduled["overshoot_pct"] == pytest.approx(tuned["overshoot_pct"], abs=0.5)
+    core = simulate(Plant.linear(k), Controller(kind="scheduled"), Scenario("step", 0.0, 1.0))
+    assert scheduled["rise_time_s"] == pytest.approx(core.metrics["rise_time_s"], rel=1e-9)
+
+
 def test_simulation_errors(make_server: Callable[..., ServerThread], check_error: Callable) -> None:
     server = make_server(max_simulation_steps=1000)
     with httpx.Client(base_url=server.url, timeout=120) as c:

@@ -86,8 +86,10 @@ def build_simulation(
 ) -> SimulationSetup:
     """Validate a simulation request and build its core objects."""
     params = ActuatorParams(**body.params.model_dump())
-    needs_spring = body.plant.kind == "nonlinear" or body.controller.kind == "scheduled"
-    spring = build_spring(session, body.spring) if needs_spring else None
+    # A scheduled controller infers the stiffness through the plant's own spring (on a
+    # linear plant: that plant's stiffness), as in Okken (2021) §V, so only the
+    # non-linear plant needs the request's spring.
+    spring = build_spring(session, body.spring) if body.plant.kind == "nonlinear" else None
     try:
         if body.plant.kind == "linear":
             if body.plant.stiffness_nm_per_rad is None:
@@ -121,7 +123,6 @@ def build_simulation(
             r=c.r,
             sample_rate_hz=c.sample_rate_hz,
             current_limit_a=c.current_limit_a,
-            model_spring=spring if c.kind == "scheduled" else None,
         )
     except MagseaError as exc:
         raise _prefix(exc, "controller") from None
