@@ -24,7 +24,7 @@ from magsea.core.actuator import (
 )
 from magsea.core.control import Controller
 from magsea.core.element import ElementDesign
-from magsea.core.presets import get_preset
+from magsea.core.paper import prototype_spring
 from magsea.core.simulate import Scenario, choose_step, simulate
 from magsea.db import repo
 from magsea.errors import ControlError, InputError, MagseaError, input_error
@@ -53,7 +53,7 @@ def build_spring(session: Session, spec: SpringIn) -> Spring:
         if spec.source == "preset":
             if spec.preset == "okken2021-polynomial":
                 return okken2021_polynomial_spring()
-            return element_spring(get_preset("okken2021-prototype"))
+            return prototype_spring()
         if spec.source == "design":
             if spec.design_id is not None:
                 record = repo.get_design(session, design_id=spec.design_id)

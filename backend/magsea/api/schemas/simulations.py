@@ -26,8 +26,9 @@ class SpringIn(StrictModel):
 
     source: Literal["preset", "design", "polynomial", "points"] = "preset"
     preset: Literal["okken2021-polynomial", "okken2021-prototype"] = Field(
-        default="okken2021-polynomial",
-        description="The thesis' degree-11 polynomial, or the element model of the prototype.",
+        default="okken2021-prototype",
+        description="The element model of the prototype (the default of magsea simulate and "
+        "magsea paper), or the thesis' degree-11 polynomial.",
     )
     design_id: int | None = Field(
         default=None, ge=1, le=MAX_ID, description="A stored design (source=design)."
