@@ -47,7 +47,7 @@ function fractionFit(schedule) {
   add("b [As/rad]", fmt(f.b, 4), "fit-b");
   add("c [Nm/rad]", fmt(f.c, 4), "fit-c");
   add("max rel. error [%]", fmt(f.max_rel_error * 100, 3), "fit-max-error");
-  add("N1 variation [%]", fmt(schedule.n1_relative_variation * 100, 3), "n1-variation");
+  add("N1 variation [%]", schedule.n1_relative_variation * 100 < 1e-3 ? "< 0.001" : fmt(schedule.n1_relative_variation * 100, 3), "n1-variation");
   add("every scheduled loop stable", schedule.all_stable ? "yes" : "no", "all-stable");
 }
 

@@ -15,6 +15,7 @@ const curveScale = document.getElementById("curve-scale");
 const gradeSelect = document.getElementById("curve-grade");
 const reqSetSelect = document.getElementById("requirement-set");
 const curveStatus = document.getElementById("curve-status");
+const results = document.getElementById("design-results");
 
 const state = {
   designId: null, // id of the saved design shown, or null for an unsaved one
@@ -171,6 +172,7 @@ async function refreshCurve() {
     if (seq !== state.requestSeq) return; // a newer edit is on its way
     state.lastCurve = curve;
     curveStatus.textContent = `${curve.deflection_rad.length} points`;
+    results.classList.remove("stale");
     renderCurve(curve);
     renderRequirements(curve.requirements);
     renderMetrics(curve.metrics);
@@ -178,7 +180,8 @@ async function refreshCurve() {
     renderForceCurve(curve);
   } catch (err) {
     if (seq !== state.requestSeq) return;
-    curveStatus.textContent = "not computed";
+    curveStatus.textContent = "not computed: results below are of the last valid design";
+    results.classList.add("stale");
     showError(err, form);
   }
 }

@@ -145,8 +145,8 @@ uploadForm.addEventListener("submit", async (event) => {
     const fileName = csvFile.files[0] ? csvFile.files[0].name : `${values.name || "upload"}.csv`;
     data.append("file", new Blob([values.csv || ""], { type: "text/csv" }), fileName);
     const created = await api.upload("/api/magnets", data);
-    status.textContent = `Stored dataset #${created.id} “${created.name}” with ${created.gaps_m ? created.gaps_m.length : "its"} points.`;
     await loadDatasets(created.id);
+    status.textContent = `Stored dataset #${created.id} “${created.name}” with ${created.gaps_m ? created.gaps_m.length : "its"} points.`;
   } catch (err) {
     status.textContent = "";
     const match = /^row (\d+)$/.exec(err.field || "");

@@ -29,7 +29,15 @@ function filtered() {
 
 function renderList() {
   const tbody = document.querySelector("#sessions-table tbody");
-  tbody.replaceChildren(...filtered().map((s) => {
+  const shown = filtered();
+  if (!shown.length) {
+    const text = state.sessions.length
+      ? "No session matches these filters."
+      : "No sessions yet: run a guided static test on the Bench page or import a CSV below.";
+    tbody.replaceChildren(el("tr", {}, el("td", { colspan: 4, class: "muted", text })));
+    return;
+  }
+  tbody.replaceChildren(...shown.map((s) => {
     const box = el("input", { type: "checkbox", "aria-label": `Compare session ${s.id}`, checked: state.compare.has(s.id) });
     box.addEventListener("click", (e) => e.stopPropagation());
     box.addEventListener("change", () => {

@@ -227,6 +227,7 @@ function metricLabel(k) {
 
 function metricValue(k, v) {
   if (typeof v !== "number") return v;
+  if (Math.abs(v) < 1e-9) return 0; // integration round-off, not a physical value
   if (k.endsWith("_time_s")) return v * 1e3;
   if (k.endsWith("_rad")) return v * (180 / Math.PI);
   return v;

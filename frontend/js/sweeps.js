@@ -179,6 +179,9 @@ async function loadSweepList() {
       row.addEventListener("click", () => (s.status === "done" ? showResults(s.id) : follow(s.id)));
       tbody.append(row);
     }
+    if (!tbody.children.length) {
+      tbody.append(el("tr", {}, el("td", { colspan: 3, class: "muted", text: "No sweeps yet: start one above." })));
+    }
   } catch (err) {
     showError(err);
   }

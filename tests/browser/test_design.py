@@ -67,7 +67,11 @@ def test_edit_updates_table_and_shows_errors_next_to_fields(page, ui, server, co
     error.wait_for()
     assert "must be larger than inner_radius_m" in error.inner_text()
     assert page.get_attribute("input[name=outer_radius]", "aria-invalid") == "true"
-    assert page.locator("#curve-status").inner_text() == "not computed"
+    assert page.locator("#curve-status").inner_text() == (
+        "not computed: results below are of the last valid design"
+    )
+    opacity = "getComputedStyle(document.querySelector('#metrics-table')).opacity"
+    assert float(page.evaluate(opacity)) < 1
     # Fixing it clears the error and brings the curves back.
     page.fill("input[name=outer_radius]", "60")
     page.wait_for_selector("#curve-status:text('401 points')")

@@ -62,6 +62,8 @@ def test_analysis_filters_and_comparison(page, ui, server, two_sessions) -> None
     # Filters.
     page.fill("#filter-name", "second")
     assert page.locator("#sessions-table tbody tr").count() == 1
+    page.fill("#filter-name", "no such session")
+    assert page.inner_text("#sessions-table tbody") == "No session matches these filters."
     page.fill("#filter-name", "")
     # Compare two sessions overlaid, with the change of each metric against the first.
     page.check(f'input[aria-label="Compare session {second}"]')
