@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
+from pathlib import Path
 
 import httpx
 import pytest
@@ -13,6 +14,7 @@ from magsea.bench.analysis import MeasuredPoint, analyse, default_protocol_deg
 from magsea.cli import main
 from magsea.core.actuator import Plant, spline_spring
 from magsea.core.control import Controller
+from magsea.core.magnets import box_pair_force_curve, force_curve_from_csv
 from magsea.core.simulate import Scenario, simulate
 
 
@@ -89,3 +91,86 @@ def test_a_measured_session_spring_drives_a_simulation(client: httpx.Client) -> 
     # Around 5 Nm the measured spring is far stiffer than at rest (30 Nm/rad).
     assert k_lo > 60.0 and k_hi < 300.0
     assert result["series"]["torque_nm"][-1] == pytest.approx(5.5, abs=0.02)
+
+
+def test_element_overrides_in_cli_units_match_the_api(
+    client: httpx.Client, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cli = cli_json(
+        capsys, "element", "--set", "outer_radius_mm=65", "--set", "free_travel_deg=12",
+        "--points", "201", "--fit-degree", "9", "--full-fit",
+    )  # fmt: skip
+    body = {
+        "preset": "okken2021-prototype",
+        "design": {"outer_radius_m": 0.065, "free_travel_rad": math.radians(12.0)},
+        "points": 201,
+        "fit_degree": 9,
+        "fit_odd": False,
+    }
+    response = client.post("/api/element/curve", json=body)
+    assert response.status_code == 200, response.text
+    api = response.json()
+    assert api["fit"]["odd"] is False and any(api["fit"]["coefficients"][1::2])
+    assert api == cli
+    # Left out, both layers use the core's defaults.
+    assert client.post("/api/element/curve", json={"preset": "okken2021-prototype"}).json() == (
+        cli_json(capsys, "element")
+    )
+
+
+def test_bad_design_fields_are_refused_alike(
+    client: httpx.Client, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # beta is derived from the arms and the free travel: given, it must agree.
+    assert main(["element", "--set", "beta_deg=20"]) == 2
+    cli_error = capsys.readouterr().err
+    body = {"preset": "okken2021-prototype", "design": {"beta_rad": math.radians(20.0)}}
+    api_error = client.post("/api/element/curve", json=body).json()["error"]
+    assert api_error["field"] == "design.beta_rad"
+    assert "beta_rad must equal pi/n_arms - free_travel_rad (0.872665)" in cli_error
+    assert "beta_rad must equal pi/n_arms - free_travel_rad (0.872665)" in api_error["message"]
+    # A name that is no design field is an input error naming it, not a crash.
+    assert main(["element", "--set", "outer_radius=0.06"]) == 2
+    assert "'outer_radius'" in capsys.readouterr().err
+
+
+def test_magnet_force_cli_matches_the_physics_api(
+    client: httpx.Client, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cli = cli_json(capsys, "magnet-force", "--box", "30x12x12", "--grade", "N52", "--meshing", "27")
+    body = {"width_m": 0.012, "length_m": 0.03, "height_m": 0.012, "grade": "N52", "meshing": 27}
+    response = client.post("/api/magnets/physics", json=body)
+    assert response.status_code == 200, response.text
+    api = response.json()
+    expected = box_pair_force_curve(
+        width_m=0.012, length_m=0.03, height_m=0.012, grade="N52", meshing=27
+    )
+    assert cli["gap_m"] == api["gaps_m"] == expected.gaps_m.tolist()
+    assert cli["force_n"] == pytest.approx(api["forces_n"], rel=1e-12)
+    assert api["forces_n"] == pytest.approx(expected.forces_n.tolist(), rel=1e-12)
+    assert cli["remanence_t"] == api["remanence_t"] == expected.remanence_t
+    assert cli["label"] == api["label"]
+
+
+def test_a_csv_force_curve_evaluates_alike_uploaded_and_on_the_command_line(
+    client: httpx.Client, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    text = "gap_mm,force_n\n0,160\n1,118\n2,88\n4,50\n7,24\n10,12\n15,4\n20,1.5\n"
+    upload = client.post(
+        "/api/magnets",
+        files={"file": ("curve.csv", text, "text/csv")},
+        data={"name": "measured", "scale": "0.5"},
+    )
+    assert upload.status_code == 201, upload.text
+    stored = upload.json()
+    expected = force_curve_from_csv(text, label="measured").with_scale(0.5)
+    assert stored["gaps_m"] == expected.gaps_m.tolist()
+    assert stored["forces_n"] == expected.forces_n.tolist()
+    assert stored["scale"] == 0.5
+    path = tmp_path / "curve.csv"
+    path.write_text(text)
+    cli = cli_json(capsys, "element", "--force-csv", str(path), "--force-scale", "0.5")
+    body = {"preset": "okken2021-prototype", "magnet_id": stored["id"]}
+    api = client.post("/api/element/curve", json=body).json()
+    for name in ("deflection_rad", "torque_nm", "stiffness_nm_per_rad", "metrics", "fit"):
+        assert api[name] == cli[name], name

@@ -117,23 +117,13 @@ def requirement_set(
     return THESIS_TABLE_2_2
 
 
-def evaluate_design(
-    design: ElementDesign,
-    reqs: RequirementSet,
-    *,
-    points: int = 401,
-    method: str = "default",
-    fit_degree: int = 11,
-) -> dict[str, Any]:
-    """Curve, metrics, fit and verdicts of a design (``magsea element --json``'s fields)."""
-    report = element_report(
-        design,
-        points=points,
-        method=method,  # type: ignore[arg-type]
-        fit_degree=fit_degree,
-        requirements=reqs,
-    )
-    return report.to_dict()
+def evaluate_design(design: ElementDesign, reqs: RequirementSet, **options: Any) -> dict[str, Any]:
+    """Curve, metrics, fit and verdicts of a design (``magsea element --json``'s fields).
+
+    ``options`` (``points``, ``method``, ``fit_degree``, ``fit_odd``) go to
+    :func:`magsea.core.report.element_report`, whose defaults apply when left out.
+    """
+    return element_report(design, requirements=reqs, **options).to_dict()
 
 
 def evaluate_request(session: Session | None, body: ElementCurveIn) -> dict[str, Any]:
@@ -141,5 +131,10 @@ def evaluate_request(session: Session | None, body: ElementCurveIn) -> dict[str,
     design = build_design(session, body)
     reqs = requirement_set(session, body.requirement_set_id, body.requirements)
     return evaluate_design(
-        design, reqs, points=body.points, method=body.method, fit_degree=body.fit_degree
+        design,
+        reqs,
+        points=body.points,
+        method=body.method,
+        fit_degree=body.fit_degree,
+        fit_odd=body.fit_odd,
     )

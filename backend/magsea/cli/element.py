@@ -51,7 +51,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--remanence-t", type=float)
     g.add_argument("--grade", help="N35 .. N52")
-    p.add_argument("--gaps-mm", default="0,0.5,1,2,3,5,7.5,10,15,20,25")
+    p.add_argument(
+        "--gaps-mm", metavar="G1,G2,...",
+        help="gaps in mm (default: 0 to 25 mm, 26 points dense near contact, as the API)",
+    )  # fmt: skip
     p.add_argument("--meshing", type=int, default=400)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_magnet_force)
@@ -179,7 +182,9 @@ def cmd_magnet_force(args: argparse.Namespace) -> int:
         length, width, height = (float(v) * 1e-3 for v in args.box.lower().split("x"))
     except ValueError:
         raise input_error("--box", "look like LxWxH in mm (e.g. 30x12x12)", args.box) from None
-    gaps = [_number("--gaps-mm", g) * 1e-3 for g in args.gaps_mm.split(",") if g.strip()]
+    gaps = None
+    if args.gaps_mm is not None:
+        gaps = [_number("--gaps-mm", g) * 1e-3 for g in args.gaps_mm.split(",") if g.strip()]
     curve = box_pair_force_curve(
         width_m=width, length_m=length, height_m=height, remanence_t=args.remanence_t,
         grade=args.grade, gaps_m=gaps, meshing=args.meshing,

@@ -284,7 +284,10 @@ class ElementDesign:
                 )  # fmt: skip
 
     def replace(self, **overrides: Any) -> ElementDesign:
-        """A copy with some fields changed (validated).
+        """A copy with some fields changed, checked as :meth:`from_dict` checks them.
+
+        Unknown names raise an ``InputError``; the derived ``magnet_length_m`` and
+        ``beta_rad`` may be given but must agree with the changed design.
 
         Examples
         --------
@@ -292,7 +295,12 @@ class ElementDesign:
         >>> get_preset("okken2021-prototype").replace(n_arms=2).n_arms
         2
         """
-        return dataclasses.replace(self, **overrides)
+        data = {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(self)
+            if not f.name.startswith("_")
+        }
+        return ElementDesign.from_dict({**data, **overrides})
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict; the force curve nested under ``force_curve``.

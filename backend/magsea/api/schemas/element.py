@@ -81,7 +81,12 @@ class ElementCurveIn(DesignSource):
 
     points: int = Field(default=401, ge=3, le=5001, description="Deflection points.")
     method: Literal["default", "thesis"] = "default"
-    fit_degree: int = Field(default=11, ge=1, le=25, description="Odd polynomial degree.")
+    fit_degree: int = Field(default=11, ge=1, le=25, description="Polynomial degree.")
+    fit_odd: bool = Field(
+        default=True,
+        description="Odd powers only (default); false fits every power (magsea element "
+        "--full-fit).",
+    )
     requirement_set_id: int | None = Field(
         default=None, ge=1, le=MAX_ID, description="Stored requirement set."
     )
