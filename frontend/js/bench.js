@@ -320,7 +320,9 @@ function renderSession() {
   $("session-title").textContent = `Session #${s.id} “${s.name}” · ${s.points.length} of ${s.protocol_deg.length} positions`;
   $("next-position").replaceChildren(s.complete ? "done" : `${fmt(s.next_deflection_deg)}°`, el("small", { text: s.complete ? " every position captured" : ` next position (${s.sweep[s.next_position_index]})` }));
   const last = s.points[s.points.length - 1];
-  $("session-progress").textContent = last ? `last: ${fmt(last.deflection_deg)}° → ${fmt(last.torque_nm)} Nm` : "set the pointer to the position shown and capture";
+  $("session-progress").textContent = state.busy
+    ? "capturing the reading…"
+    : last ? `last: ${fmt(last.deflection_deg)}° → ${fmt(last.torque_nm)} Nm` : "set the pointer to the position shown and capture";
   $("capture").disabled = s.complete || state.busy;
   $("undo").disabled = s.points.length === 0 || state.busy;
   $("redo").disabled = s.points.length === 0 || state.busy;

@@ -356,7 +356,11 @@ document.getElementById("magpylib").addEventListener("click", async () => {
 
 function updateExportButtons() {
   const saved = state.designId !== null;
-  for (const id of ["export-csv", "export-json", "duplicate"]) document.getElementById(id).disabled = !saved;
+  for (const id of ["export-csv", "export-json", "duplicate"]) {
+    const button = document.getElementById(id);
+    button.disabled = !saved;
+    button.title = saved ? "" : "Save the design first";
+  }
 }
 
 async function save({ copy = false } = {}) {

@@ -68,7 +68,15 @@ async function loadSessions() {
 }
 
 async function analysisOf(id) {
-  if (!state.analyses.has(id)) state.analyses.set(id, await api.get(`/api/sessions/${id}/analysis`));
+  if (!state.analyses.has(id)) {
+    try {
+      state.analyses.set(id, await api.get(`/api/sessions/${id}/analysis`));
+    } catch (err) {
+      // Several sessions may be analysed at once: say which one could not be.
+      err.message = `Session #${id} cannot be analysed: ${err.message}`;
+      throw err;
+    }
+  }
   return state.analyses.get(id);
 }
 
