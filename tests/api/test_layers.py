@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -174,3 +177,62 @@ def test_a_csv_force_curve_evaluates_alike_uploaded_and_on_the_command_line(
     api = client.post("/api/element/curve", json=body).json()
     for name in ("deflection_rad", "torque_nm", "stiffness_nm_per_rad", "metrics", "fit"):
         assert api[name] == cli[name], name
+
+
+def _wait_sweep(client: httpx.Client, sweep_id: int, timeout_s: float = 60.0) -> dict:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        body = client.get(f"/api/sweeps/{sweep_id}", params={"limit": 1000}).json()
+        if body["status"] in ("done", "failed", "cancelled", "interrupted"):
+            return body
+        time.sleep(0.05)
+    raise AssertionError(f"sweep {sweep_id} did not finish")
+
+
+def _cell(value: object) -> object:
+    """A CSV cell or JSON value in one form: empty and NaN as None, numbers as float."""
+    if value in ("", None, "nan"):
+        return None
+    if value in ("True", "False"):
+        return value == "True"
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return value
+
+
+@pytest.mark.parametrize(
+    ("cli_axes", "grid"),
+    [
+        (["n_arms=3,4", "free_travel_deg=8,12"], {"n_arms": [3, 4], "free_travel_rad": [8, 12]}),
+        # The wedge held, the free travel following (Eq 1): an axis of the core and the CLI.
+        (["n_arms=3,4", "beta_deg=40,50"], {"n_arms": [3, 4], "beta_rad": [40, 50]}),
+    ],
+)
+def test_sweep_rows_match_magsea_sweep(
+    client: httpx.Client,
+    capsys: pytest.CaptureFixture[str],
+    cli_axes: list[str],
+    grid: dict[str, list[float]],
+) -> None:
+    angle = next(k for k in grid if k != "n_arms")
+    body = {"grid": {**grid, angle: [math.radians(v) for v in grid[angle]]}}
+    response = client.post("/api/sweeps", json=body)
+    assert response.status_code == 202, response.text
+    api = _wait_sweep(client, response.json()["id"])
+    assert api["status"] == "done", api
+    args = ["sweep"] + [a for axis in cli_axes for a in ("--axis", axis)]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    cli = list(csv.DictReader(io.StringIO(text)))
+    assert len(cli) == len(api["rows"]) == 4
+    for mine, theirs in zip(api["rows"], cli, strict=True):
+        assert set(theirs) <= set(mine)
+        for name, text in theirs.items():
+            value, got = _cell(text), _cell(mine[name])
+            if isinstance(value, float) and isinstance(got, float):
+                assert got == pytest.approx(value, rel=1e-9, abs=1e-12), name
+            else:
+                assert got == value, name
+    exported = client.get(f"/api/sweeps/{api['id']}/export.csv")
+    assert list(csv.DictReader(io.StringIO(exported.text))) == cli

@@ -224,11 +224,11 @@ class SweepResult:
         return list(self.rows[0]) if self.rows else list(_row_columns(self.spec))
 
     def to_csv(self) -> str:
-        """The rows as CSV text."""
+        """The rows as CSV text; non-finite numbers are empty cells (as the API's export)."""
         buf = io.StringIO()
         writer = csv.DictWriter(buf, fieldnames=self.columns, lineterminator="\n")
         writer.writeheader()
-        writer.writerows(self.rows)
+        writer.writerows(_json_row(r) for r in self.rows)
         return buf.getvalue()
 
     def to_dict(self) -> dict[str, Any]:

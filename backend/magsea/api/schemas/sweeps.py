@@ -13,6 +13,7 @@ from magsea.api.schemas.element import DesignSource, RequirementSetIn
 
 Arms = Annotated[int, Field(ge=1, le=64)]
 FreeTravel = Annotated[float, Field(gt=0, lt=math.pi)]
+Wedge = Annotated[float, Field(ge=1e-4, le=math.pi)]
 OuterRadius = Annotated[float, Field(ge=0.005, le=2.0)]
 Height = Annotated[float, Field(ge=0.0005, le=0.5)]
 Remanence = Annotated[float, Field(ge=0.1, le=1.6)]
@@ -26,6 +27,12 @@ class SweepGrid(StrictModel):
     n_arms: list[Arms] | None = Field(default=None, min_length=1, max_length=64)
     free_travel_rad: list[FreeTravel] | None = Field(
         default=None, min_length=1, max_length=_MAX_VALUES
+    )
+    beta_rad: list[Wedge] | None = Field(
+        default=None,
+        min_length=1,
+        max_length=_MAX_VALUES,
+        description="Wedge angle held while the free travel follows (instead of free_travel_rad).",
     )
     outer_radius_m: list[OuterRadius] | None = Field(
         default=None, min_length=1, max_length=_MAX_VALUES
@@ -43,6 +50,9 @@ class SweepRanges(StrictModel):
 
     n_arms: list[Arms] | None = Field(default=None, min_length=2, max_length=2)
     free_travel_rad: list[FreeTravel] | None = Field(default=None, min_length=2, max_length=2)
+    beta_rad: list[Wedge] | None = Field(
+        default=None, min_length=2, max_length=2, description="Instead of free_travel_rad."
+    )
     outer_radius_m: list[OuterRadius] | None = Field(default=None, min_length=2, max_length=2)
     magnet_height_m: list[Height] | None = Field(default=None, min_length=2, max_length=2)
     remanence_t: list[Remanence] | None = Field(default=None, min_length=2, max_length=2)
