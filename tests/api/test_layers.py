@@ -152,7 +152,8 @@ def test_magnet_force_cli_matches_the_physics_api(
     assert cli["force_n"] == pytest.approx(api["forces_n"], rel=1e-12)
     assert api["forces_n"] == pytest.approx(expected.forces_n.tolist(), rel=1e-12)
     assert cli["remanence_t"] == api["remanence_t"] == expected.remanence_t
-    assert cli["label"] == api["label"]
+    for name in ("gaps_m", "forces_n", "source", "label", "scale", "magnet_size_m"):
+        assert cli[name] == api[name], name
 
 
 def test_a_csv_force_curve_evaluates_alike_uploaded_and_on_the_command_line(

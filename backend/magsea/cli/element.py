@@ -190,12 +190,11 @@ def cmd_magnet_force(args: argparse.Namespace) -> int:
         grade=args.grade, gaps_m=gaps, meshing=args.meshing,
     )  # fmt: skip
     if args.json:
+        # The fields of POST /api/magnets/physics (ForceCurve.to_dict), plus the short names.
         out = {
+            **curve.to_dict(),
             "gap_m": curve.gaps_m.tolist(),
             "force_n": curve.forces_n.tolist(),
-            "remanence_t": curve.remanence_t,
-            "magnet_size_m": list(curve.magnet_size_m or ()),
-            "label": curve.label,
         }
         json.dump(out, sys.stdout)
         sys.stdout.write("\n")
