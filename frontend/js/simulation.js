@@ -193,8 +193,8 @@ function renderBode() {
     mag.push(line(fr.frequency_hz, fr.magnitude_db, label(run), style));
     phase.push(line(fr.frequency_hz, fr.phase_deg, label(run), style));
   });
-  const log = { type: "log" };
-  draw("bode-mag", mag, baseLayout({ x: "frequency [Hz]", y: magTitle, extra: { xaxis: { type: "log", title: { text: "frequency [Hz]" }, gridcolor: "#e6eaee" } } }));
+  const log = { type: "log", dtick: 1 }; // decade ticks only: 1, 10, 100, 1000 Hz
+  draw("bode-mag", mag, baseLayout({ x: "frequency [Hz]", y: magTitle, extra: { xaxis: { ...log, title: { text: "frequency [Hz]" }, gridcolor: "#e6eaee" } } }));
   draw("bode-phase", phase, baseLayout({ x: "frequency [Hz]", y: "phase [deg]", extra: { xaxis: { ...log, title: { text: "frequency [Hz]" }, gridcolor: "#e6eaee" }, showlegend: false } }));
 }
 
@@ -260,6 +260,24 @@ document.getElementById("paper").addEventListener("click", async () => {
 
 const SCENARIO_TITLES = { steps: "Steps", tracking: "Torque tracking", transparency: "Transparency" };
 
+// The thesis comparison's figures in words (Okken (2021) §V); unknown keys keep their name.
+const COMPARISON_LABELS = {
+  settling_scheduled_vs_low_pct: "settling 4.5→5.5 Nm, gain-scheduled vs low-stiffness LQR [%]",
+  settling_scheduled_vs_high_pct: "settling 4.5→5.5 Nm, gain-scheduled vs high-stiffness LQR [%]",
+  settling_high_vs_low_region_pct: "settling gain-scheduled, 9→10 vs 0→1 Nm [%]",
+  bandwidth_nonlinear_scheduled_9nm_vs_linear_low_pct: "−3 dB bandwidth, non-linear + scheduling at 9 Nm vs linear low plant [%]",
+};
+const PHASE_LABELS = {
+  linear_low: "phase at −3 dB, linear low plant, low LQR [deg]",
+  nonlinear_scheduled_9nm: "phase at −3 dB, non-linear + scheduling at 9 Nm [deg]",
+  linear_high: "phase at −3 dB, linear high plant, high LQR [deg]",
+};
+
+// The table's codes ("lqr:30", "linear:300") in the grid's wording ("LQR k=30").
+function codeLabel(code) {
+  return String(code).replace(/^lqr:(.+)$/, "LQR k=$1").replace(/^linear:(.+)$/, "linear k=$1").replace(/^nonlinear$/, "non-linear");
+}
+
 function renderPaper(result) {
   document.getElementById("paper-card").hidden = false;
   const c = result.comparisons || {};
@@ -267,9 +285,9 @@ function renderPaper(result) {
   box.replaceChildren();
   const add = (key, text, v) => box.append(el("div", { class: "readout", dataset: { comparison: key } }, el("div", { class: "label", text }), el("div", { class: "value", text: fmt(v) })));
   for (const [k, v] of Object.entries(c)) {
-    if (typeof v === "number") add(k, k.replace(/_pct$/, " [%]").replace(/_/g, " "), v);
+    if (typeof v === "number") add(k, COMPARISON_LABELS[k] || k.replace(/_pct$/, " [%]").replace(/_/g, " "), v);
     if (k === "phase_at_bandwidth_deg" && v) {
-      for (const [case_, phase] of Object.entries(v)) add(`${k}.${case_}`, `phase at bandwidth, ${case_.replace(/_/g, " ")} [deg]`, phase);
+      for (const [case_, phase] of Object.entries(v)) add(`${k}.${case_}`, PHASE_LABELS[case_] || `phase at bandwidth, ${case_.replace(/_/g, " ")} [deg]`, phase);
     }
   }
   const tables = document.getElementById("paper-tables");
@@ -281,7 +299,7 @@ function renderPaper(result) {
     const table = el("table", { dataset: { scenario } },
       el("thead", {}, el("tr", {}, ...["case", "plant", "controller"].map((k) => el("th", { text: k })), ...keys.map((k) => el("th", { class: "num", text: metricLabel(k) })))),
       el("tbody", {}, ...rows.map((r) => el("tr", {},
-        el("td", { class: "nowrap", text: r.case }), el("td", { text: r.plant }), el("td", { text: r.controller }),
+        el("td", { class: "nowrap", text: r.case.replace("->", "→") }), el("td", { text: codeLabel(r.plant) }), el("td", { text: codeLabel(r.controller) }),
         ...keys.map((k) => el("td", { class: "num", text: fmt(metricValue(k, r[k])) }))))));
     tables.append(el("h3", { text: SCENARIO_TITLES[scenario] }), el("div", { class: "table-scroll" }, table));
   }
