@@ -237,3 +237,26 @@ def test_sweep_rows_match_magsea_sweep(
                 assert got == value, name
     exported = client.get(f"/api/sweeps/{api['id']}/export.csv")
     assert list(csv.DictReader(io.StringIO(exported.text))) == cli
+
+
+def test_a_design_document_evaluates_alike_from_a_file_and_inline(
+    client: httpx.Client, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    # The "design" object magsea element --json prints (ElementDesign.to_dict()) is what
+    # --design FILE reads; the API takes the same document inline.
+    changed = cli_json(
+        capsys, "element", "--set", "outer_radius_mm=64", "--set", "free_travel_deg=8"
+    )
+    document = changed["design"]
+    assert document["force_curve"]["source"] == "kj-table"
+    path = tmp_path / "design.json"
+    path.write_text(json.dumps(document))
+    cli = cli_json(capsys, "element", "--design", str(path))
+    response = client.post("/api/element/curve", json={"design": document})
+    assert response.status_code == 200, response.text
+    assert response.json() == cli == changed
+    # So does a preset as GET /api/element/presets lists it.
+    preset = client.get("/api/element/presets").json()[0]
+    response = client.post("/api/element/curve", json={"design": preset["design"]})
+    assert response.status_code == 200, response.text
+    assert response.json() == cli_json(capsys, "element", "--preset", preset["name"])

@@ -13,6 +13,14 @@ from magsea.api.schemas.magnets import ForceCurveIn
 PRESET_EXAMPLE = {"preset": "okken2021-prototype", "design": {"outer_radius_m": 0.065}}
 
 
+class DesignForceCurveIn(ForceCurveIn):
+    """An inline force curve, as ``ForceCurve.to_dict()`` writes it."""
+
+    source: Literal["kj-table", "csv", "magpylib", "points"] | None = Field(
+        default=None, description="Where the points come from (default points)."
+    )
+
+
 class DesignIn(StrictModel):
     """Fields of an element design; each may be left out to keep the base value.
 
@@ -37,7 +45,7 @@ class DesignIn(StrictModel):
     rim_width_m: float | None = Field(default=None, ge=0, le=1)
     axial_margin_m: float | None = Field(default=None, ge=0, le=1)
     structure_mass_kg: float | None = Field(default=None, ge=0, le=1000)
-    force_curve: ForceCurveIn | None = Field(
+    force_curve: DesignForceCurveIn | None = Field(
         default=None, description="Inline force curve (else the preset's or magnet_id's)."
     )
     force_curve_scale: float | None = Field(
