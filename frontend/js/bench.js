@@ -125,6 +125,7 @@ $("disconnect").addEventListener("click", async () => {
 
 function initStrip() {
   const layout = baseLayout({ x: "time [s]", y: "torque τ [Nm]", y2: "counts [-]" });
+  layout.annotations = [{ text: "No readings yet: the board sends one each time its button is pressed.", xref: "paper", yref: "paper", x: 0.5, y: 0.5, showarrow: false, font: { color: "#57606a" } }];
   draw("strip-plot", [
     points([], [], "torque [Nm]", { color: COLORS[0], size: 6, extra: { mode: "lines+markers", line: { width: 1 } } }),
     points([], [], "counts [-]", { color: COLORS[1], size: 4, extra: { yaxis: "y2", mode: "lines+markers", line: { width: 1, dash: "dot" } } }),
@@ -135,7 +136,10 @@ function onReadings(readings) {
   const accepted = readings.filter((r) => r.kind === "reading" && r.counts !== null);
   state.rejectedSeen += readings.length - accepted.length;
   if (accepted.length === 0) return;
-  if (state.stripT0 === null) state.stripT0 = accepted[0].received_at;
+  if (state.stripT0 === null) {
+    state.stripT0 = accepted[0].received_at;
+    window.Plotly.relayout("strip-plot", { annotations: [] });
+  }
   const xs = accepted.map((r) => r.received_at - state.stripT0);
   extend("strip-plot", { x: [xs, xs], y: [accepted.map((r) => r.torque_nm), accepted.map((r) => r.counts)] }, [0, 1], 2000);
   const last = accepted[accepted.length - 1];
@@ -240,9 +244,19 @@ function renderCalibrationTable() {
     el("td", { class: "num", text: fmt(p.mass_kg * 1e3) }),
     el("td", { class: "num", text: fmt(p.mass_kg * G * state.calibration.lever_m) }),
     el("td", { class: "num", text: String(p.counts) }))));
-  $("cal-instruction").textContent = state.calibration.points.length < 2
+  const pts = state.calibration.points;
+  let text = pts.length < 2
     ? "Hang a known mass on the arm (start with none), enter it, then capture its reading."
-    : `${state.calibration.points.length} points; capture more masses or fit.`;
+    : `${pts.length} points; capture more masses or fit.`;
+  if (pts.length >= 2) {
+    // A mass that barely moves the reading is not hanging on the arm (or the lever is wrong).
+    const [prev, last] = pts.slice(-2);
+    const dCounts = Math.abs(last.counts - prev.counts);
+    if (last.mass_kg !== prev.mass_kg && dCounts < 1000) {
+      text += ` Check the last mass: ${fmt(Math.abs(last.mass_kg - prev.mass_kg) * 1e3)} g more changed the reading by only ${dCounts} counts.`;
+    }
+  }
+  $("cal-instruction").textContent = text;
 }
 
 $("cal-start").addEventListener("click", () => {

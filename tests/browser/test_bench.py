@@ -91,6 +91,17 @@ def test_calibration_wizard_stores_and_applies_a_calibration(page, server) -> No
     page.fill("#cal-lever", "150")
     page.fill("#cal-name", "three masses")
     page.click("#cal-start")
+    # A mass that leaves the reading where it was (the pointer did not move) is flagged.
+    _set_deflection(page, "0")
+    for rows, grams in enumerate(("0", "500")):
+        page.fill("#cal-mass", grams)
+        page.click("#cal-capture")
+        page.wait_for_function(
+            "(n) => document.querySelectorAll('#cal-table tbody tr').length > n", arg=rows
+        )
+    assert "500 g more changed the reading by only" in page.inner_text("#cal-instruction")
+    page.click("#cal-cancel")
+    page.click("#cal-start")
     # The emulated pointer stands in for the hanging masses: each gives its own counts.
     for grams, degrees in (("0", "0"), ("500", "2"), ("1000", "4")):
         _set_deflection(page, degrees)
