@@ -60,7 +60,7 @@ function fillSourceOptions(current) {
   const previous = curveSource.value;
   curveSource.replaceChildren(el("option", { value: "base", text: `${state.preset ? "preset" : "this design"}: ${current.label || "force curve"}` }));
   for (const d of state.datasets) curveSource.append(el("option", { value: `dataset:${d.id}`, text: `dataset: ${d.name}` }));
-  if (state.magpylibCurve) curveSource.append(el("option", { value: "magpylib", text: `Magpylib: ${state.magpylibCurve.label}` }));
+  if (state.magpylibCurve) curveSource.append(el("option", { value: "magpylib", text: /magpylib/i.test(state.magpylibCurve.label) ? state.magpylibCurve.label : `Magpylib: ${state.magpylibCurve.label}` }));
   if ([...curveSource.options].some((o) => o.value === previous)) curveSource.value = previous;
 }
 
@@ -322,7 +322,7 @@ function renderForceCurve(curve) {
     : [];
   if (state.magpylibCurve) {
     const m = state.magpylibCurve;
-    traces.push(line(m.gaps_m.map((g) => g * 1e3), m.forces_n.map((f) => f * (m.scale ?? 1)), `Magpylib (${m.label || "box pair"})`, { color: COLORS[2], dash: "dot" }));
+    traces.push(line(m.gaps_m.map((g) => g * 1e3), m.forces_n.map((f) => f * (m.scale ?? 1)), /magpylib/i.test(m.label || "") ? m.label : `Magpylib (${m.label || "box pair"})`, { color: COLORS[2], dash: "dot" }));
   }
   draw("force-plot", traces, baseLayout({ x: "gap between magnet faces [mm]", y: "repelling force F [N]", extra: { shapes, annotations } }));
 }

@@ -86,7 +86,7 @@ async function renderPlot() {
   }
   if (state.physics) {
     const p = state.physics;
-    traces.push(line(p.gaps_m.map((g) => g * 1e3), p.forces_n, `Magpylib ${p.label || ""}`.trim(), { color: COLORS[2], dash: "dot", mode: "lines+markers" }));
+    traces.push(line(p.gaps_m.map((g) => g * 1e3), p.forces_n, /magpylib/i.test(p.label || "") ? p.label : `Magpylib ${p.label || ""}`.trim(), { color: COLORS[2], dash: "dot", mode: "lines+markers" }));
   }
   if (traces.length === 0) {
     placeholder("force-plot", "Pick a dataset or compute a Magpylib curve.");
@@ -108,7 +108,10 @@ function renderPreview(errorRow = null, message = "") {
   const tbody = document.querySelector("#preview-table tbody");
   thead.replaceChildren();
   tbody.replaceChildren();
-  if (rows.length === 0) return;
+  if (rows.length === 0) {
+    tbody.append(el("tr", {}, el("td", { class: "muted", text: "Paste CSV text or choose a file to check its rows here before uploading." })));
+    return;
+  }
   const header = rows[0];
   const headRow = el("tr", { class: errorRow === "header" ? "row-error" : "" }, el("th", { class: "num", text: "row" }), ...header.map((h) => el("th", { text: h })), el("th", { text: "" }));
   thead.append(headRow);
