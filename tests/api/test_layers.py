@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import inspect
 import io
 import json
 import math
@@ -12,13 +13,22 @@ from pathlib import Path
 
 import httpx
 import pytest
+from pydantic import BaseModel
 
+from magsea.api.evaluate import requirement_set
+from magsea.api.schemas.control import ActuatorParamsIn, LqrIn, ScheduleIn
+from magsea.api.schemas.element import ElementCurveIn
+from magsea.api.schemas.simulations import ControllerIn, PaperCreate, ScenarioIn
+from magsea.api.schemas.sweeps import SweepCreate
 from magsea.bench.analysis import MeasuredPoint, analyse, default_protocol_deg
 from magsea.cli import main
-from magsea.core.actuator import Plant, spline_spring
-from magsea.core.control import Controller
+from magsea.core.actuator import ActuatorParams, Plant, spline_spring
+from magsea.core.control import Controller, gain_schedule, lqr
 from magsea.core.magnets import box_pair_force_curve, force_curve_from_csv
+from magsea.core.paper import PaperConfig, run_paper
+from magsea.core.report import element_report
 from magsea.core.simulate import Scenario, simulate
+from magsea.core.sweep import SweepSpec
 
 
 def cli_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict:
@@ -260,3 +270,89 @@ def test_a_design_document_evaluates_alike_from_a_file_and_inline(
     response = client.post("/api/element/curve", json={"design": preset["design"]})
     assert response.status_code == 200, response.text
     assert response.json() == cli_json(capsys, "element", "--preset", preset["name"])
+
+
+def _api_defaults(model: type[BaseModel]) -> dict[str, object]:
+    return {
+        name: f.get_default(call_default_factory=True) for name, f in model.model_fields.items()
+    }
+
+
+def _core_defaults(target: Callable[..., object]) -> dict[str, object]:
+    return {
+        name: p.default
+        for name, p in inspect.signature(target).parameters.items()
+        if p.default is not inspect.Parameter.empty
+    }
+
+
+@pytest.mark.parametrize(
+    ("model", "target", "renamed"),
+    [
+        (ActuatorParamsIn, ActuatorParams, {}),
+        (ControllerIn, Controller, {}),
+        (ScenarioIn, Scenario, {}),
+        (LqrIn, lqr, {}),
+        (ScheduleIn, gain_schedule, {"k_min": "k_min_nm_per_rad", "k_max": "k_max_nm_per_rad"}),
+        (ElementCurveIn, element_report, {}),
+        (SweepCreate, SweepSpec, {}),
+        (PaperCreate, PaperConfig, {"step_cases": "step_cases_nm"}),
+    ],
+)
+def test_request_defaults_are_the_core_defaults(
+    model: type[BaseModel], target: Callable[..., object], renamed: dict[str, str]
+) -> None:
+    # A request that leaves a field out gets the core's default, as the CLI (which calls
+    # the core) does.
+    api = _api_defaults(model)
+    shared = 0
+    for name, value in _core_defaults(target).items():
+        name = renamed.get(name, name)
+        if name not in api or isinstance(api[name], BaseModel):
+            continue
+        got = api[name]
+        if name == "requirements":  # left out: the set the API resolves, as the core's
+            got = requirement_set(None, None, got)
+        if isinstance(value, tuple):
+            value, got = (
+                [list(v) if isinstance(v, tuple) else v for v in value],
+                [list(v) if isinstance(v, tuple) else v for v in got],
+            )
+        assert got == value, f"{model.__name__}.{name}"
+        shared += 1
+    assert shared >= 3
+
+
+def test_paper_api_matches_the_core_study(client: httpx.Client) -> None:
+    body = {
+        "step_cases_nm": [[4.5, 5.5]],
+        "tracking_offsets_nm": [],
+        "transparency_setpoints_nm": [],
+        "step_duration_s": 0.01,
+    }
+    response = client.post("/api/paper", json=body)
+    assert response.status_code == 202, response.text
+    run_id = response.json()["id"]
+    deadline = time.monotonic() + 60
+    while (run := client.get(f"/api/simulations/{run_id}").json())["status"] != "done":
+        assert run["status"] in ("queued", "running") and time.monotonic() < deadline, run
+        time.sleep(0.05)
+    api = run["result"]
+    # magsea paper runs the core study with the prototype's spring and these settings.
+    cfg = PaperConfig(
+        step_cases=((4.5, 5.5),),
+        tracking_offsets_nm=(),
+        transparency_setpoints_nm=(),
+        step_duration_s=0.01,
+    )
+    core = json.loads(json.dumps(run_paper(cfg).to_dict(), default=str))
+    assert api["config"] == core["config"]
+    assert api["spring"] == core["spring"]
+    assert len(api["table"]) == len(core["table"]) == 9
+    for mine, theirs in zip(api["table"], core["table"], strict=True):
+        assert mine.keys() == theirs.keys()
+        for name, value in theirs.items():
+            if isinstance(value, float):
+                assert mine[name] == pytest.approx(value, rel=1e-9), name
+            else:
+                assert mine[name] == value, name
