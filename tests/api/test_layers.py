@@ -21,7 +21,7 @@ from magsea.api.schemas.element import ElementCurveIn
 from magsea.api.schemas.simulations import ControllerIn, PaperCreate, ScenarioIn
 from magsea.api.schemas.sweeps import SweepCreate
 from magsea.bench.analysis import MeasuredPoint, analyse, default_protocol_deg
-from magsea.cli import main
+from magsea.cli import build_parser, main
 from magsea.core.actuator import ActuatorParams, Plant, spline_spring
 from magsea.core.control import Controller, gain_schedule, lqr
 from magsea.core.magnets import box_pair_force_curve, force_curve_from_csv
@@ -356,3 +356,29 @@ def test_paper_api_matches_the_core_study(client: httpx.Client) -> None:
                 assert mine[name] == pytest.approx(value, rel=1e-9), name
             else:
                 assert mine[name] == value, name
+
+
+@pytest.mark.parametrize(
+    ("argv", "target", "names"),
+    [
+        (["element"], element_report, {"points": "points", "method": "method",
+                                       "fit_degree": "fit_degree"}),
+        (["lqr"], lqr, {"q1": "q1", "q2": "q2", "r": "r"}),
+        (["schedule"], gain_schedule, {"k_min": "k_min", "k_max": "k_max", "points": "points",
+                                       "q1": "q1", "q2": "q2", "r": "r"}),
+        (["simulate"], Scenario, {"f0": "f0_hz", "f1": "f1_hz", "sweep": "sweep",
+                                  "amplitude": "amplitude_nm",
+                                  "load_velocity": "load_velocity_amplitude_rad_per_s"}),
+        (["sweep", "--axis", "n_arms=3"], SweepSpec, {"points": "points", "seed": "seed",
+                                                       "sizing": "sizing",
+                                                       "force_model": "force_model"}),
+        (["paper"], PaperConfig, {"sweep_duration": "sweep_duration_s", "workers": "workers"}),
+    ],
+)  # fmt: skip
+def test_command_line_defaults_are_the_core_defaults(
+    argv: list[str], target: Callable[..., object], names: dict[str, str]
+) -> None:
+    args = vars(build_parser().parse_args(argv))
+    core = _core_defaults(target)
+    for option, parameter in names.items():
+        assert args[option] == core[parameter], f"magsea {argv[0]} --{option}"
