@@ -56,6 +56,8 @@ function gainLayout(s) {
   const layout = baseLayout({ x: "stiffness k [Nm/rad]", y: "N1 [A/Nm]", y2: "N2 [As/Nm]" });
   layout.yaxis.range = [0, 1.25 * Math.max(...s.n1)];
   layout.yaxis2.range = [0, 1.25 * Math.max(...s.n2)];
+  // Round tick values of its own on the N2 axis (its grid lines would clash with N1's).
+  Object.assign(layout.yaxis2, { tickmode: "auto", nticks: 6, showgrid: false, exponentformat: "power" });
   return layout;
 }
 
