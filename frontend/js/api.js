@@ -98,6 +98,10 @@ function fieldCandidates(field) {
   const parts = String(field).split(/[.\/]/).filter((p) => p !== "" && p !== "body");
   const out = [];
   for (let i = 0; i < parts.length; i += 1) out.push(parts.slice(i).join("."));
+  // "grid.n_arms.1" (one item of a list) falls back to the list's field, "grid.n_arms".
+  let end = parts.length;
+  while (end > 1 && /^\d+$/.test(parts[end - 1])) end -= 1;
+  if (end < parts.length) for (let i = 0; i < end; i += 1) out.push(parts.slice(i, end).join("."));
   return out;
 }
 
@@ -135,6 +139,9 @@ function bannerIn(root) {
 function markControl(control, message) {
   control.setAttribute("aria-invalid", "true");
   const slot = errorSlotFor(control);
+  // The API names values in SI units; say how this field's value reads in its own unit.
+  const unit = control.dataset.unit;
+  if (unit && control.value !== "" && /instead received/.test(message)) message = `${message} (SI units; entered here as ${control.value} ${unit})`;
   slot.textContent = slot.textContent ? `${slot.textContent} ${message}` : message;
 }
 

@@ -2,7 +2,7 @@
 // websocket, plot any two result columns coloured by a third, open a design.
 
 import "./layout.js";
-import { api, clearErrors, showError } from "./api.js";
+import { ApiError, api, clearErrors, showError } from "./api.js";
 import { baseLayout, draw, onClick, placeholder } from "./plots.js";
 import { describeField, el, fmt, toSI } from "./units.js";
 import { ReconnectingSocket } from "./ws.js";
@@ -70,7 +70,17 @@ function gridAxes() {
 
 const CURVE_FIELDS = ["gaps_m", "forces_n", "scale", "label", "magnet_size_m", "remanence_t"];
 
+// Arms are whole numbers: say so next to the field instead of sending a null.
+function checkArms() {
+  const text = form.querySelector('[name="n_arms"]').value;
+  const bad = text.split(/[,\s]+/).filter((t) => t && !/^\d+$/.test(t));
+  if (bad.length) {
+    throw new ApiError({ code: "input", field: "grid.n_arms", message: `Input n_arms must be whole numbers separated by commas; instead received '${bad[0]}'.` });
+  }
+}
+
 async function buildSpec() {
+  checkArms();
   const spec = { grid: gridAxes(), sizing: form.querySelector("#sizing").value, force_model: form.querySelector("#force-model").value };
   const name = form.querySelector("#sweep-name").value.trim();
   if (name) spec.name = name;

@@ -91,3 +91,26 @@ def test_sweep_cancel(page, server) -> None:
     assert sweeps[0]["status"] == "cancelled"
     assert sweeps[0]["n_rows"] == 0  # rows of a cancelled sweep are dropped
     assert page.locator("#start").is_enabled()
+
+
+def test_sweep_bad_inputs_are_named_next_to_their_fields(page, server, console) -> None:
+    console.allow(r"status of 422")  # the API's answer to the bad range, logged by Chromium
+    page.goto("/sweeps.html")
+    before = len(server.api("GET", "/api/sweeps"))
+    # A word among the arms is caught before anything is sent.
+    page.fill("input[name=n_arms]", "2, x")
+    page.click("#start")
+    arms_error = page.locator("input[name=n_arms] ~ .field-error")
+    arms_error.wait_for()
+    assert "n_arms must be whole numbers" in arms_error.inner_text()
+    assert "'x'" in arms_error.inner_text()
+    # The API's error for one value of a range lands at the range, with the unit typed.
+    page.fill("input[name=n_arms]", "2, 3")
+    page.fill('[data-range="free_travel_rad"][data-part="start"]', "-5")
+    page.click("#start")
+    travel_error = page.locator('[data-range="free_travel_rad"][data-part="start"] ~ .field-error')
+    travel_error.wait_for()
+    assert "must be greater than 0" in travel_error.inner_text()
+    assert "entered here as -5 deg" in travel_error.inner_text()
+    assert page.inner_text("#progress-text") == "not started"
+    assert len(server.api("GET", "/api/sweeps")) == before
