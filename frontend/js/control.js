@@ -127,6 +127,8 @@ async function stepResponses(body) {
   }
 }
 
+const results = document.getElementById("control-results");
+
 async function compute() {
   clearErrors(form);
   const v = readControlForm();
@@ -148,8 +150,11 @@ async function compute() {
     polesPlot(schedule);
     status.textContent = `${schedule.stiffness_nm_per_rad.length} grid points`;
     await stepResponses(body);
+    results.classList.remove("stale");
   } catch (err) {
-    status.textContent = "";
+    // Results still on the page belong to the last valid inputs: grey them out.
+    status.textContent = "not computed: results are of the last valid inputs";
+    results.classList.add("stale");
     showError(err, form);
   }
 }

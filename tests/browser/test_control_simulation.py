@@ -41,6 +41,12 @@ def test_control_gains_fraction_fit_poles_and_steps(page, ui, console) -> None:
         "Input r must be greater than or equal to 0.000000001; instead received 0."
     )
     assert page.get_attribute('[data-field="r"]', "aria-invalid") == "true"
+    # The plots still shown are of the last valid weights, and the page says so.
+    assert page.inner_text("#control-status") == (
+        "not computed: results are of the last valid inputs"
+    )
+    opacity = "getComputedStyle(document.getElementById('gains-plot')).opacity"
+    assert float(page.evaluate(opacity)) < 1
 
 
 def test_simulation_grid_traces_bode_and_metrics(page, ui) -> None:
