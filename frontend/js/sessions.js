@@ -3,7 +3,7 @@
 // compared overlaid; CSV export and import; a session as the simulation's spring.
 
 import "./layout.js";
-import { api, clearErrors, download, showError } from "./api.js";
+import { ApiError, api, clearErrors, download, showError } from "./api.js";
 import { baseLayout, COLORS, draw, line, placeholder, points, toDeg } from "./plots.js";
 import { describeField, el, fmt } from "./units.js";
 
@@ -204,9 +204,15 @@ $("import-form").addEventListener("submit", async (event) => {
   clearErrors(form);
   const file = $("import-file").files[0];
   try {
-    const csv = file ? await file.text() : "";
-    const body = { csv, name: $("import-name").value || (file ? file.name : ""), element_label: $("import-element").value };
-    const protocol = $("import-protocol").value.split(/[,;\s]+/).filter(Boolean).map(Number);
+    if (!file) throw new ApiError({ code: "input", field: "csv", message: "Choose a thesis-style CSV file to import." });
+    const csv = await file.text();
+    const body = { csv, name: $("import-name").value || file.name, element_label: $("import-element").value };
+    const tokens = $("import-protocol").value.split(/[,;\s]+/).filter(Boolean);
+    const bad = tokens.find((t) => !Number.isFinite(Number(t)));
+    if (bad !== undefined) {
+      throw new ApiError({ code: "input", field: "protocol_deg", message: `Input positions must be numbers in deg separated by commas; instead received '${bad}'.` });
+    }
+    const protocol = tokens.map(Number);
     if (protocol.length) body.protocol_deg = protocol;
     const created = await api.post("/api/sessions/import", body);
     await loadSessions();

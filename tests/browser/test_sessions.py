@@ -87,6 +87,11 @@ def test_export_import_and_use_as_spring(page, ui, server, two_sessions, tmp_pat
     csv_path = tmp_path / "Data.csv"
     csv_path.write_text(exported, encoding="utf-8")
     page.fill("#import-name", "reimported")
+    # Without a file the form asks for one, next to the file field.
+    page.click("#import")
+    missing = page.locator("#import-file ~ .field-error")
+    missing.wait_for()
+    assert missing.inner_text() == "Choose a thesis-style CSV file to import."
     page.set_input_files("#import-file", str(csv_path))
     # Ten rows are neither of the thesis' layouts: the form says which positions it needs.
     page.click("#import")
