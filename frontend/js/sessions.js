@@ -176,6 +176,9 @@ async function renderAnalysis() {
     if (ids.length >= 2) {
       await renderCompare(ids);
       if (s) renderReadouts(await analysisOf(s.id));
+      placeholder("residual-plot", s
+        ? `Residuals are shown for one session at a time; the readouts above are of session #${s.id}.`
+        : "Residuals are shown for one session at a time.");
       return;
     }
     $("compare-card").hidden = true;
