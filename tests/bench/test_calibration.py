@@ -114,13 +114,16 @@ def test_geometry_validation_names_the_field() -> None:
         ArmGeometry(total_length_m=0.1, sensor_distance_m=0.2).validate()
 
 
-def test_a_run_without_spread_is_refused_with_its_index() -> None:
+@pytest.mark.parametrize("second", [(5.0, 5.0), (5.0, 45.0)])
+def test_a_run_without_spread_is_refused_with_its_index(second: tuple[float, float]) -> None:
+    """No spread, or a spread of noise only (tens of counts), cannot give a slope."""
     runs = [
-        CalibrationRun(counts=(0.0, 10.0), reference_torque_nm=(0.0, 1.0)),
-        CalibrationRun(counts=(5.0, 5.0), reference_torque_nm=(0.0, 1.0)),
+        CalibrationRun(counts=(0.0, 90_000.0), reference_torque_nm=(0.0, 1.0)),
+        CalibrationRun(counts=second, reference_torque_nm=(0.0, 1.0)),
     ]
-    with pytest.raises(InputError, match=r"Run 2: .*span more than one count"):
+    with pytest.raises(InputError, match=r"Run 2: .*span at least 1000 counts"):
         calibrate(runs)
+    assert calibrate(runs[:1]).calibration.slope_nm_per_count == pytest.approx(1 / 90_000)
 
 
 def test_median3_removes_single_spikes_and_leaves_the_input_alone() -> None:

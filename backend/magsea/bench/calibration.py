@@ -169,7 +169,16 @@ class RunFit:
         return d
 
 
-def fit_run(counts: Sequence[float], moment_nm: Sequence[float]) -> RunFit:
+#: Smallest spread of counts a calibration run must cover. With the shipped firmware's
+#: scale (4.7263 Nm/V x 2.38 nV/count, about 1.1e-5 Nm/count) this is about 0.011 Nm,
+#: well above the HX711's noise of a few tens of counts: a run whose references did not
+#: move the reading further is noise, and its slope would be meaningless.
+MIN_SPAN_COUNTS = 1000.0
+
+
+def fit_run(
+    counts: Sequence[float], moment_nm: Sequence[float], *, min_span_counts: float = MIN_SPAN_COUNTS
+) -> RunFit:
     """Fit one calibration run: counts against reference bending moments.
 
     Examples
@@ -186,9 +195,14 @@ def fit_run(counts: Sequence[float], moment_nm: Sequence[float]) -> RunFit:
         raise input_error("points", "hold at least 2 reference points per run", int(x.size))
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise input_error("points", "be finite numbers", "non-finite values")
-    if np.ptp(x) == 0.0:
+    span = float(np.ptp(x))
+    if span < min_span_counts:
         raise input_error(
-            "points", "span more than one count value (load the arm differently)", float(x[0])
+            "points",
+            f"span at least {min_span_counts:g} counts between the lightest and heaviest "
+            "reference (did the load reach the load cell?)",
+            f"a span of {span:g} counts",
+            cls=DataError,
         )
     slope, offset = np.polyfit(x, y, 1)
     fitted = slope * x + offset
