@@ -8,10 +8,13 @@ unless ``MAGSEA_REQUIRE_POSTGRES=1`` (set by ``.ci/run``), which makes that a fa
 
 from __future__ import annotations
 
+import asyncio
+import concurrent.futures
 import os
 import uuid
-from collections.abc import Iterator
+from collections.abc import Callable, Coroutine, Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -65,3 +68,19 @@ def db_url(request: pytest.FixtureRequest, tmp_path: Path) -> str:
     if request.param == "sqlite":
         return f"sqlite:///{(tmp_path / 'magsea.db').as_posix()}"
     return str(request.getfixturevalue("postgres_url"))
+
+
+def _run_in_fresh_thread(coro: Coroutine[Any, Any, Any]) -> Any:
+    with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="test-asyncio") as ex:
+        return ex.submit(asyncio.run, coro).result()
+
+
+@pytest.fixture
+def run_async() -> Callable[[Coroutine[Any, Any, Any]], Any]:
+    """Run a coroutine to completion in a fresh event loop on a thread of its own.
+
+    ``asyncio.run`` in the test's own thread fails once Playwright's sync API (the
+    browser tests' session fixture) has an event loop running on it, which happens when
+    xdist schedules a test on the browser worker after the browser tests.
+    """
+    return _run_in_fresh_thread

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import asyncio
 from collections.abc import Callable
 from pathlib import Path
 
@@ -74,7 +73,7 @@ def test_loopback_addresses_are_recognised(guarded: ServerThread) -> None:
     assert not is_loopback(_conn("192.0.2.7", [], app))
 
 
-def test_remote_reads_need_the_token(tmp_path: Path) -> None:
+def test_remote_reads_need_the_token(tmp_path: Path, run_async: Callable) -> None:
     """The whole app, started with its lifespan, sees a client outside the loopback
     interface (an in-process ASGI connection from a documentation address: no traffic
     leaves the process)."""
@@ -94,4 +93,4 @@ def test_remote_reads_need_the_token(tmp_path: Path) -> None:
             wrong = {"Authorization": "Bearer wrong"}
             assert (await c.get("/api/magnets", headers=wrong)).status_code == 401
 
-    asyncio.run(scenario())
+    run_async(scenario())

@@ -3,7 +3,6 @@ uvicorn server (the app with its SQLite file) in a thread."""
 
 from __future__ import annotations
 
-import asyncio
 import socket
 import threading
 import time
@@ -147,11 +146,6 @@ def make_server(tmp_path: Path) -> Iterator[Callable[..., BenchServer]]:
     yield make
     for srv in running:
         srv.stop()
-
-
-def run(coro: Any) -> Any:
-    """Run a coroutine to completion in a fresh event loop."""
-    return asyncio.run(coro)
 
 
 @pytest.fixture

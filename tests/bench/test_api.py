@@ -11,6 +11,7 @@ import socket
 import threading
 import time
 from collections.abc import Callable
+from typing import Any
 
 import pytest
 from tests.bench.conftest import BenchServer, bench_options, wait_until
@@ -378,7 +379,9 @@ async def _listen(url: str, seconds: float) -> list[int]:
     return ids
 
 
-def test_websocket_fan_out_and_a_stalled_client(make_server: MakeServer) -> None:
+def test_websocket_fan_out_and_a_stalled_client(
+    make_server: MakeServer, run_async: Callable[..., Any]
+) -> None:
     srv = make_server(bench_options(mode="stream", rate_hz=1000.0))
     c = srv.client()
     wait_until(lambda: c.get("/api/bench/status").json()["state"] == "connected")
@@ -388,7 +391,7 @@ def test_websocket_fan_out_and_a_stalled_client(make_server: MakeServer) -> None
         async def both() -> list[list[int]]:
             return list(await asyncio.gather(_listen(srv.ws_url, 2.5), _listen(srv.ws_url, 2.5)))
 
-        a, b = asyncio.run(both())
+        a, b = run_async(both())
         clients = c.get("/api/bench/status").json()["subscribers"]
         dropped = max(s["dropped"] for s in clients)
     finally:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import asyncio
 import math
+from collections.abc import Callable
+from typing import Any
 
 import pytest
 from sqlalchemy import Engine, select
@@ -143,7 +145,7 @@ def test_tare_calibrations_are_new_records_with_a_parent(migrated_engine: Engine
             bench_repo.delete_calibration(s, calibration_id=t2.id)
 
 
-def test_subscriber_drops_oldest_and_counts() -> None:
+def test_subscriber_drops_oldest_and_counts(run_async: Callable[..., Any]) -> None:
     async def scenario() -> tuple[list[str], int]:
         sub = Subscriber(asyncio.get_running_loop(), maxlen=3)
         sub.push(["1", "2"])
@@ -152,7 +154,7 @@ def test_subscriber_drops_oldest_and_counts() -> None:
         items, _status, dropped = sub.drain()
         return items, dropped
 
-    items, dropped = asyncio.run(scenario())
+    items, dropped = run_async(scenario())
     assert items == ["3", "4", "5"]
     assert dropped == 2
 
