@@ -5,6 +5,8 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 HOST ?= 127.0.0.1
 PORT ?= 8000
+# The optional parts (CAD kernel, Dask) are installed by default; EXTRAS=dev skips them.
+EXTRAS ?= dev,cad,dask
 
 .PHONY: run test lint lint-js format bench clean
 
@@ -17,7 +19,7 @@ NODE_STAMP := node_modules/.installed
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install --quiet -e '.[$(EXTRAS)]'
 	touch $(STAMP)
 
 ## run: set up and start the studio (SQLite + the built-in load-cell emulator)

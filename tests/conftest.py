@@ -37,6 +37,32 @@ settings.register_profile(
 settings.load_profile("magsea")
 
 
+def require_optional(what: str, variable: str, *, module: str | None = None) -> Any:
+    """An optional part of the suite: the module imported (or the tool's path) when present.
+
+    ``module`` names a Python module to import (an extra such as ``build123d``); without it
+    ``what`` names a program looked up on ``PATH`` (``gcc``). When it is missing the test
+    skips with a reason, unless ``variable`` is ``1`` (``.ci/run`` sets the
+    ``MAGSEA_REQUIRE_*`` variables), which makes that a failure.
+    """
+    import importlib
+    import shutil
+
+    if module is not None:
+        try:
+            return importlib.import_module(module)
+        except ImportError as exc:
+            reason = f"{what} is not installed ({exc}); `make` installs it"
+    else:
+        found = shutil.which(what)
+        if found:
+            return found
+        reason = f"{what} is not on PATH"
+    if os.environ.get(variable) == "1":
+        pytest.fail(f"{reason} ({variable}=1 makes this a failure)")
+    pytest.skip(reason)
+
+
 def _missing(reason: str) -> None:
     if os.environ.get("MAGSEA_REQUIRE_POSTGRES") == "1":
         pytest.fail(f"MAGSEA_REQUIRE_POSTGRES=1: {reason}")
