@@ -6,6 +6,7 @@ import concurrent.futures as cf
 import json
 import math
 import threading
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -14,7 +15,14 @@ from numpy.testing import assert_allclose
 
 from magsea.core.element import element_metrics
 from magsea.core.presets import get_preset
-from magsea.core.sweep import InlineExecutor, SweepSpec, iter_values, run_sweep, sweep_from_dict
+from magsea.core.sweep import (
+    InlineExecutor,
+    SweepSpec,
+    iter_sweep,
+    iter_values,
+    run_sweep,
+    sweep_from_dict,
+)
 from magsea.errors import InputError, JobCancelled
 
 BETA_10 = math.radians(10)
@@ -152,6 +160,37 @@ def test_process_pool_gives_the_same_rows_as_inline(proto):
         assert x["torque_range_nm"] == y["torque_range_nm"] or (
             math.isnan(x["torque_range_nm"]) and math.isnan(y["torque_range_nm"])
         )
+
+
+def test_rows_stream_in_order_with_a_bounded_window(proto):
+    """iter_sweep keeps at most the executor's window of chunks submitted and not yet
+    handed over, and hands them over in sweep order even when they finish out of order."""
+    spec = SweepSpec(base=proto, grid={"free_travel_rad": iter_values(0.05, 0.3, 60)})
+
+    class Windowed:
+        window = 3
+
+        def __init__(self, pool: cf.Executor) -> None:
+            self.pool, self.submitted = pool, 0
+
+        def submit(self, fn, *args):
+            self.submitted += 1
+            delay = 0.02 if self.submitted % 2 else 0.0  # odd chunks finish last
+
+            def slow():
+                time.sleep(delay)
+                return fn(*args)
+
+            return self.pool.submit(slow)
+
+    with cf.ThreadPoolExecutor(3) as pool:
+        executor = Windowed(pool)
+        seen, most = [], 0
+        for handed, rows in enumerate(iter_sweep(spec, executor=executor, chunk_size=4), 1):
+            most = max(most, executor.submitted - handed + 1)
+            seen.extend(r["index"] for r in rows)
+    assert seen == list(range(60)) and executor.submitted == 15
+    assert most <= 3
 
 
 def test_progress_reaches_one_and_cancel_stops(proto):

@@ -7,8 +7,10 @@ The numerical modules are imported inside the commands, so building the parser (
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import os
 import sys
 from typing import TYPE_CHECKING, Any
 
@@ -91,7 +93,26 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--sizing", choices=("eq2", "fixed"))
     p.add_argument("--force-model", choices=("scaled", "physics"), default="scaled")
     p.add_argument("--out", metavar="FILE", help="CSV file (default: standard output)")
+    add_engine_arguments(p)
     p.set_defaults(func=cmd_sweep)
+
+
+def add_engine_arguments(p: argparse.ArgumentParser) -> None:
+    """``--engine``, ``--workers`` and ``--scheduler`` (magsea.compute.engines)."""
+    p.add_argument(
+        "--engine", choices=("local", "dask"),
+        help="where the designs are evaluated: local (this machine's processes, the default) "
+        "or dask (a Dask cluster: embedded, or --scheduler / MAGSEA_DASK_SCHEDULER)",
+    )  # fmt: skip
+    p.add_argument(
+        "--workers", type=int, metavar="N",
+        help="dask: worker processes of the embedded cluster (default: one per core)",
+    )  # fmt: skip
+    p.add_argument(
+        "--scheduler", metavar="ADDRESS",
+        help="dask: an existing cluster's scheduler, e.g. tcp://host:8786 (implies --engine "
+        "dask; default MAGSEA_DASK_SCHEDULER with --engine dask)",
+    )  # fmt: skip
 
 
 def _overrides(pairs: list[str]) -> dict[str, Any]:
@@ -285,9 +306,10 @@ class _ProgressBar:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """Run a sweep and write its rows as CSV."""
+    """Run a sweep and write its rows as CSV, chunk by chunk as they arrive."""
+    from magsea.compute.engines import engine_config, open_executor
     from magsea.core.presets import get_preset
-    from magsea.core.sweep import SweepSpec, run_sweep
+    from magsea.core.sweep import SweepSpec, iter_sweep, warnings_for, write_csv
 
     random = args.random is not None
     axes = dict(_parse_axis(a, random=random) for a in args.axis)
@@ -301,18 +323,28 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         sizing=args.sizing,
         force_model=args.force_model,
     )
+    engine = engine_config(args.engine, workers=args.workers, scheduler=args.scheduler)
     progress = _ProgressBar(spec.size) if sys.stderr.isatty() else None
-    result = run_sweep(spec, progress=progress)
-    for warning in result.warnings:
+    # --out is written under a temporary name and renamed once complete: a failed or
+    # interrupted sweep leaves no partial file behind.
+    part = f"{args.out}.part" if args.out else None
+    try:
+        with contextlib.ExitStack() as stack:
+            out = (
+                stack.enter_context(open(part, "w", encoding="utf-8", newline=""))
+                if part
+                else sys.stdout
+            )
+            executor = stack.enter_context(open_executor(engine))
+            tally = write_csv(out, spec, iter_sweep(spec, progress=progress, executor=executor))
+        if part:
+            os.replace(part, args.out)
+    finally:
+        if part and os.path.exists(part):
+            os.remove(part)
+    for warning in warnings_for(spec, flagged=tally.flagged, total=tally.rows):
         print(f"warning: {warning}", file=sys.stderr)
-    text = result.to_csv()
     if args.out:
-        with open(args.out, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        feasible = sum(1 for r in result.rows if r["feasible"])
-        passed = sum(1 for r in result.rows if r["all_passed"])
-        print(f"wrote {len(result.rows)} designs ({feasible} feasible, {passed} meet every "
+        print(f"wrote {tally.rows} designs ({tally.feasible} feasible, {tally.passed} meet every "
               f"requirement) to {args.out}", file=sys.stderr)  # fmt: skip
-    else:
-        sys.stdout.write(text)
     return 0

@@ -45,8 +45,15 @@ Force model (``force_model``):
 Designs sharing a force curve are evaluated together with array operations
 (:func:`evaluate_designs`); large sweeps are split in chunks handed to an executor
 (local processes by default), with a progress callback and cancellation between chunks.
-The executor only needs ``submit(fn, *args) -> Future``, so a distributed engine with a
-``concurrent.futures``-style interface can be plugged in.
+The executor only needs ``submit(fn, *args) -> Future`` (:class:`Executor`), so a
+distributed engine with a ``concurrent.futures``-style interface can be plugged in
+(``magsea.compute.engines`` wraps a Dask cluster). At most a window of chunks is in
+flight at a time and their rows come back in sweep order (:func:`iter_sweep`), so a
+sweep of a million designs never holds all of them outside the caller. On an executor
+that is not the calling thread, the physics curves are computed there too, one task per
+magnet size, and an executor with ``share(value)`` (:class:`SharingExecutor`; Dask's
+scatter) receives them once, so the chunks refer to one shared copy instead of carrying
+the curves each.
 """
 
 from __future__ import annotations
@@ -59,9 +66,9 @@ import itertools
 import math
 import os
 import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol
+from typing import Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -116,6 +123,26 @@ class Executor(Protocol):
     def submit(self, fn: Callable[..., Any], /, *args: Any) -> cf.Future[Any]:
         """Schedule ``fn(*args)`` and return a future."""
         ...
+
+
+@runtime_checkable
+class SharingExecutor(Executor, Protocol):
+    """An executor that can place a value with its workers once (Dask's scatter).
+
+    ``share(value)`` returns a handle that stands for ``value`` in the arguments of
+    later :meth:`submit` calls; ``window`` is the number of tasks worth keeping in flight.
+    """
+
+    window: int
+
+    def share(self, value: Any) -> Any:
+        """Place ``value`` with the workers; return the handle to pass instead."""
+        ...
+
+
+#: Chunks in flight on an executor without a ``window`` of its own: enough to keep every
+#: local core busy while finished chunks are collected.
+DEFAULT_WINDOW = 2 * (os.cpu_count() or 1) + 2
 
 
 @dataclass(frozen=True)
@@ -320,11 +347,17 @@ def sweep_warnings(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> list[s
     (1, '')
     """
     flagged = sum(1 for r in rows if r.get("force_model_note"))
+    return warnings_for(spec, flagged=flagged, total=len(rows))
+
+
+def warnings_for(spec: SweepSpec, *, flagged: int, total: int) -> list[str]:
+    """The sweep-level warnings when ``flagged`` of ``total`` rows carry a force-model note
+    (for rows streamed past the caller, counted on the way: :class:`SweepTally`)."""
     if not flagged:
         return []
     a0, b0, h0 = _reference_size(spec.base.force_curve, spec.base)
     return [
-        f"Force model 'scaled': {flagged} of {len(rows)} designs have magnets that are not "
+        f"Force model 'scaled': {flagged} of {total} designs have magnets that are not "
         f"geometrically similar to the base magnet ({a0 * 1e3:.3g} x {b0 * 1e3:.3g} x "
         f"{h0 * 1e3:.3g} mm along the magnetisation x length x height; aspect ratios "
         f"differ by more than {SIMILARITY_TOLERANCE:.0%}). Their stiffness can be off by "
@@ -336,6 +369,94 @@ def sweep_warnings(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> list[s
 
 def _json_row(row: Mapping[str, Any]) -> dict[str, Any]:
     return plain(dict(row))
+
+
+@dataclass
+class SweepTally:
+    """Counts of rows seen so far (rows that are streamed, not kept)."""
+
+    rows: int = 0
+    feasible: int = 0
+    passed: int = 0
+    flagged: int = 0
+
+    def add(self, rows: Iterable[Mapping[str, Any]]) -> None:
+        """Count a chunk of rows."""
+        for r in rows:
+            self.rows += 1
+            self.feasible += bool(r.get("feasible"))
+            self.passed += bool(r.get("all_passed"))
+            self.flagged += bool(r.get("force_model_note"))
+
+    def to_dict(self) -> dict[str, int]:
+        """``n_rows``, ``n_feasible``, ``n_passed``, ``n_flagged``."""
+        return {
+            "n_rows": self.rows,
+            "n_feasible": self.feasible,
+            "n_passed": self.passed,
+            "n_flagged": self.flagged,
+        }
+
+
+def write_csv(
+    stream: Any, spec: SweepSpec, chunks: Iterable[Sequence[Mapping[str, Any]]]
+) -> SweepTally:
+    """Write rows chunk by chunk as :meth:`SweepResult.to_csv` does, holding one chunk.
+
+    Parameters
+    ----------
+    stream : text file
+        Where the CSV goes.
+    spec : SweepSpec
+        The sweep the rows belong to (its columns).
+    chunks : iterable of sequences of dict
+        The rows, in order (:func:`iter_sweep`).
+
+    Returns
+    -------
+    SweepTally
+        What was written.
+
+    Examples
+    --------
+    >>> from magsea.core.presets import get_preset
+    >>> spec = SweepSpec(base=get_preset("okken2021-prototype"), grid={"n_arms": [2, 3]})
+    >>> buf = io.StringIO()
+    >>> write_csv(buf, spec, iter_sweep(spec)).rows, buf.getvalue() == run_sweep(spec).to_csv()
+    (2, True)
+    """
+    writer = csv.DictWriter(stream, fieldnames=_row_columns(spec), lineterminator="\n")
+    writer.writeheader()
+    tally = SweepTally()
+    for rows in chunks:
+        writer.writerows(_json_row(r) for r in rows)
+        tally.add(rows)
+    return tally
+
+
+def column_types(spec: SweepSpec) -> dict[str, str]:
+    """Every column of a sweep's rows with its kind: ``"int"``, ``"float"``, ``"bool"`` or
+    ``"str"`` (for columnar storage; ints and floats may be missing: None or NaN).
+
+    Examples
+    --------
+    >>> from magsea.core.presets import get_preset
+    >>> kinds = column_types(SweepSpec(base=get_preset("okken2021-prototype"),
+    ...                                grid={"n_arms": [2, 3]}))
+    >>> kinds["index"], kinds["magnet_type"], kinds["torque_range_nm"], kinds["feasible"]
+    ('int', 'str', 'float', 'bool')
+    """
+    kinds = {}
+    for name in _row_columns(spec):
+        if name in ("index", "n_arms", "magnet_count"):
+            kinds[name] = "int"
+        elif name in ("magnet_type", "reason", "force_model_note"):
+            kinds[name] = "str"
+        elif name.startswith("pass_") or name in ("all_passed", "feasible"):
+            kinds[name] = "bool"
+        else:
+            kinds[name] = "float"
+    return kinds
 
 
 def _row_columns(spec: SweepSpec) -> list[str]:
@@ -363,22 +484,39 @@ def design_parameters(spec: SweepSpec) -> list[dict[str, Any]]:
     >>> [p["n_arms"] for p in design_parameters(spec)]
     [2, 3]
     """
+    return [p for chunk in _param_chunks(spec, MAX_DESIGNS) for _, p in chunk]
+
+
+def _param_chunks(spec: SweepSpec, chunk_size: int) -> Iterator[list[tuple[int, dict[str, Any]]]]:
+    """The designs' ``(index, parameters)`` in chunks, built as they are asked for."""
     if spec.grid is not None:
         names = list(spec.grid)
-        return [
-            dict(zip(names, combo, strict=True)) for combo in itertools.product(*spec.grid.values())
-        ]
+        combos = enumerate(itertools.product(*spec.grid.values()))
+        while chunk := list(itertools.islice(combos, chunk_size)):
+            yield [(i, dict(zip(names, combo, strict=True))) for i, combo in chunk]
+        return
     rng = np.random.default_rng(spec.seed)
     assert spec.ranges is not None
-    columns: dict[str, list[Any]] = {}
+    columns: dict[str, Any] = {}  # numbers for every design, dicts only per chunk
     for name, values in spec.ranges.items():
         if isinstance(AXES[name][0], str):
-            columns[name] = [values[i] for i in rng.integers(0, len(values), spec.samples)]
+            columns[name] = rng.integers(0, len(values), spec.samples)
         elif name == "n_arms":
-            columns[name] = rng.integers(int(values[0]), int(values[1]) + 1, spec.samples).tolist()
+            columns[name] = rng.integers(int(values[0]), int(values[1]) + 1, spec.samples)
         else:
-            columns[name] = rng.uniform(float(values[0]), float(values[1]), spec.samples).tolist()
-    return [{n: columns[n][i] for n in columns} for i in range(spec.samples)]
+            columns[name] = rng.uniform(float(values[0]), float(values[1]), spec.samples)
+    for start in range(0, spec.samples, chunk_size):
+        part = {}
+        for name, column in columns.items():
+            values = column[start : start + chunk_size].tolist()
+            if isinstance(AXES[name][0], str):
+                choices = spec.ranges[name]
+                values = [choices[i] for i in values]
+            part[name] = values
+        yield [
+            (start + j, {n: part[n][j] for n in part})
+            for j in range(len(next(iter(part.values()))))
+        ]
 
 
 def _base_remanence(base: ElementDesign) -> float:
@@ -506,6 +644,7 @@ def physics_curves(
     *,
     progress: Callable[[float], None] | None = None,
     cancel: Callable[[], bool] | None = None,
+    executor: Executor | None = None,
 ) -> dict[SizeKey, ForceCurve]:
     """The physics force curve of every distinct magnet size of a sweep, once each.
 
@@ -517,25 +656,55 @@ def physics_curves(
     progress : callable, optional
         Called with the fraction of sizes done after each size.
     cancel : callable, optional
-        Checked before each size; when it returns True, :class:`JobCancelled` is raised.
+        Checked before each size (while waiting, on an executor); when it returns True,
+        :class:`JobCancelled` is raised.
+    executor : Executor, optional
+        Where the sizes are computed, one task each; default the calling thread.
 
     Returns
     -------
     dict
         ``(width, length, height)`` in m (rounded to nm) -> curve at 1 T.
     """
-    cols = _resolve_columns(spec, params)
-    feasible = _feasible(cols)
-    keys = _size_keys(cols)
-    gaps = _max_gap(cols)
+    reach = _size_reach(spec, [list(enumerate(params))])
+    return _curves_of(reach, progress=progress, cancel=cancel, executor=executor)
+
+
+def _size_reach(
+    spec: SweepSpec, chunks: Iterable[Sequence[tuple[int, Mapping[str, Any]]]]
+) -> dict[SizeKey, float]:
+    """The largest gap each distinct magnet size of the feasible designs meets."""
     reach: dict[SizeKey, float] = {}
-    for j in np.flatnonzero(feasible):
-        reach[keys[j]] = max(reach.get(keys[j], 0.0), float(gaps[j]))
+    for chunk in chunks:
+        cols = _resolve_columns(spec, [p for _, p in chunk])
+        feasible = _feasible(cols)
+        keys = _size_keys(cols)
+        gaps = _max_gap(cols)
+        for j in np.flatnonzero(feasible):
+            reach[keys[j]] = max(reach.get(keys[j], 0.0), float(gaps[j]))
+    return reach
+
+
+def _curves_of(
+    reach: Mapping[SizeKey, float],
+    *,
+    progress: Callable[[float], None] | None,
+    cancel: Callable[[], bool] | None,
+    executor: Executor | None,
+) -> dict[SizeKey, ForceCurve]:
     out: dict[SizeKey, ForceCurve] = {}
-    for done, (key, gap) in enumerate(reach.items(), start=1):
-        if cancel is not None and cancel():
-            raise JobCancelled("The sweep was cancelled.", field="sweep")
-        out[key] = _physics_curve(key, gap)
+    if executor is None or isinstance(executor, InlineExecutor):
+        for done, (key, gap) in enumerate(reach.items(), start=1):
+            if cancel is not None and cancel():
+                raise JobCancelled("The sweep was cancelled.", field="sweep")
+            out[key] = _physics_curve(key, gap)
+            if progress is not None:
+                progress(done / len(reach))
+        return out
+    calls = ((_physics_curve, (key, gap)) for key, gap in reach.items())
+    results = _in_order(executor, calls, cancel=_cancel_check(cancel))
+    for done, (key, curve) in enumerate(zip(reach, results, strict=True), start=1):
+        out[key] = curve
         if progress is not None:
             progress(done / len(reach))
     return out
@@ -814,10 +983,11 @@ def run_sweep(
     cancel : threading.Event or callable, optional
         When set (or returning True), the sweep stops and raises
         :class:`~magsea.errors.JobCancelled`; checked between chunks and between magnet
-        sizes.
+        sizes (and while waiting for an executor's tasks).
     executor : Executor, optional
-        Where chunks run. Default: a pool of local processes for sweeps larger than
-        two chunks, otherwise the calling thread.
+        Where chunks run. Default: a pool of local processes for scaled sweeps larger
+        than two chunks, otherwise the calling thread. On any other executor than the
+        calling thread, the physics curves are computed there too (one task per size).
     chunk_size : int, optional
         Designs per chunk.
 
@@ -832,12 +1002,48 @@ def run_sweep(
     >>> [r["feasible"] for r in run_sweep(spec).rows]
     [True, False]
     """
+    chunks = iter_sweep(
+        spec, progress=progress, cancel=cancel, executor=executor, chunk_size=chunk_size
+    )
+    return SweepResult(spec=spec, rows=[row for rows in chunks for row in rows])
+
+
+def iter_sweep(
+    spec: SweepSpec,
+    *,
+    progress: Callable[[float], None] | None = None,
+    cancel: threading.Event | Callable[[], bool] | None = None,
+    executor: Executor | None = None,
+    chunk_size: int = 4096,
+) -> Iterator[list[dict[str, Any]]]:
+    """The rows of a sweep chunk by chunk, in sweep order, as they are computed.
+
+    Takes the arguments of :func:`run_sweep`. No more than the executor's ``window``
+    (:data:`DEFAULT_WINDOW` without one) chunks are submitted and not yet handed over
+    at any time, so memory stays bounded however large the sweep; closing the iterator
+    early cancels the chunks still in flight.
+
+    Examples
+    --------
+    >>> from magsea.core.presets import get_preset
+    >>> spec = SweepSpec(base=get_preset("okken2021-prototype"), grid={"n_arms": [2, 3, 4]})
+    >>> [len(rows) for rows in iter_sweep(spec, chunk_size=2)]
+    [2, 1]
+    """
     if not 1 <= chunk_size <= 1_000_000:
         raise input_error("chunk_size", "lie in [1, 1000000]", chunk_size)
-    is_cancelled = _cancel_check(cancel)
-    indexed = list(enumerate(design_parameters(spec)))
-    chunks = [indexed[i : i + chunk_size] for i in range(0, len(indexed), chunk_size)]
-    physics: dict[SizeKey, ForceCurve] | None = None
+    return _iter_sweep(spec, progress, _cancel_check(cancel), executor, chunk_size)
+
+
+def _iter_sweep(
+    spec: SweepSpec,
+    progress: Callable[[float], None] | None,
+    is_cancelled: Callable[[], bool],
+    executor: Executor | None,
+    chunk_size: int,
+) -> Iterator[list[dict[str, Any]]]:
+    n_chunks = math.ceil(spec.size / chunk_size)
+    physics: Any = None  # the curves, or the executor's handle of them
     share = 0.0  # of the progress taken by the physics curves
     if spec.force_model == "physics":
         share = 0.9
@@ -846,63 +1052,83 @@ def run_sweep(
             if progress is not None:
                 progress(share * fraction)
 
-        physics = physics_curves(
-            spec, [p for _, p in indexed], progress=size_progress, cancel=is_cancelled
-        )
+        reach = _size_reach(spec, _param_chunks(spec, chunk_size))
+        physics = _curves_of(reach, progress=size_progress, cancel=is_cancelled, executor=executor)
+        if isinstance(executor, SharingExecutor):
+            physics = executor.share(physics)
     own_pool = None
     if executor is None:
-        if len(chunks) > 2 and spec.force_model == "scaled":
-            workers = max(1, min(len(chunks), os.cpu_count() or 1))
+        if n_chunks > 2 and spec.force_model == "scaled":
+            workers = max(1, min(n_chunks, os.cpu_count() or 1))
             own_pool = cf.ProcessPoolExecutor(max_workers=workers)
             executor = own_pool
         else:
             executor = InlineExecutor()
-    result = SweepResult(spec=spec)
     try:
-        pending = _submit_window(executor, spec, chunks, physics)
-        for done, future in enumerate(pending, start=1):
-            if is_cancelled():
-                for f in pending:
-                    f.cancel()
-                raise JobCancelled("The sweep was cancelled.", field="sweep")
-            result.rows.extend(future.result())
+        calls = (
+            (_evaluate_chunk, (spec, chunk, physics)) for chunk in _param_chunks(spec, chunk_size)
+        )
+        for done, rows in enumerate(_in_order(executor, calls, cancel=is_cancelled), start=1):
+            yield rows
             if progress is not None:
-                progress(share + (1.0 - share) * done / len(chunks))
-        if progress is not None and not chunks:
+                progress(share + (1.0 - share) * done / n_chunks)
+        if progress is not None and not n_chunks:
             progress(1.0)
     finally:
         if own_pool is not None:
             own_pool.shutdown(wait=True, cancel_futures=True)
-    return result
 
 
-def _submit_window(
+def _in_order(
     executor: Executor,
-    spec: SweepSpec,
-    chunks: Sequence[Sequence[tuple[int, dict[str, Any]]]],
-    physics: Mapping[SizeKey, ForceCurve] | None = None,
-) -> list[cf.Future[Any]]:
+    calls: Iterable[tuple[Callable[..., Any], tuple[Any, ...]]],
+    *,
+    cancel: Callable[[], bool],
+) -> Iterator[Any]:
+    """Results of ``fn(*args)`` for each call, in order, with a bounded window in flight.
+
+    On the calling thread each call runs when its result is asked for (cancel is checked
+    before each). Elsewhere at most ``window`` calls are submitted and not yet yielded:
+    results that finish out of order wait (within the window) for the ones before them.
+    Cancel is checked while waiting; on cancel, an error or an early close the calls in
+    flight are cancelled.
+    """
     if isinstance(executor, InlineExecutor):
-        return [_LazyFuture(spec, chunk, physics) for chunk in chunks]  # type: ignore[misc]
-    return [executor.submit(_evaluate_chunk, spec, chunk, physics) for chunk in chunks]
-
-
-class _LazyFuture:
-    """Evaluates its chunk when asked, so inline sweeps stay cancellable between chunks."""
-
-    def __init__(
-        self,
-        spec: SweepSpec,
-        chunk: Sequence[tuple[int, dict[str, Any]]],
-        physics: Mapping[SizeKey, ForceCurve] | None = None,
-    ) -> None:
-        self._spec, self._chunk, self._physics = spec, chunk, physics
-
-    def result(self) -> list[dict[str, Any]]:
-        return _evaluate_chunk(self._spec, self._chunk, self._physics)
-
-    def cancel(self) -> bool:
-        return True
+        for fn, args in calls:
+            if cancel():
+                raise JobCancelled("The sweep was cancelled.", field="sweep")
+            yield fn(*args)
+        return
+    window = max(1, int(getattr(executor, "window", DEFAULT_WINDOW)))
+    source = iter(calls)
+    pending: dict[cf.Future[Any], int] = {}
+    finished: dict[int, Any] = {}
+    submitted = handed = 0
+    exhausted = False
+    try:
+        while True:
+            while not exhausted and submitted < handed + window:
+                call = next(source, None)
+                if call is None:
+                    exhausted = True
+                    break
+                fn, args = call
+                pending[executor.submit(fn, *args)] = submitted
+                submitted += 1
+            if handed in finished:
+                yield finished.pop(handed)
+                handed += 1
+                continue
+            if exhausted and not pending:
+                return
+            if cancel():
+                raise JobCancelled("The sweep was cancelled.", field="sweep")
+            done, _ = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
+            for future in done:
+                finished[pending.pop(future)] = future.result()
+    finally:
+        for future in pending:
+            future.cancel()
 
 
 def _cancel_check(cancel: threading.Event | Callable[[], bool] | None) -> Callable[[], bool]:
@@ -957,7 +1183,9 @@ def iter_values(low: float, high: float, count: int) -> list[float]:
 
 
 __all__ = (
-    "AXES", "SCALED_NOT_SIMILAR_NOTE", "SIMILARITY_TOLERANCE", "Executor", "InlineExecutor",
-    "SweepResult", "SweepSpec", "design_parameters", "evaluate_designs", "iter_values",
-    "run_sweep", "scaled_similarity", "sweep_from_dict", "sweep_warnings",
+    "AXES", "DEFAULT_WINDOW", "SCALED_NOT_SIMILAR_NOTE", "SIMILARITY_TOLERANCE", "Executor",
+    "InlineExecutor", "SharingExecutor", "SweepResult", "SweepSpec", "SweepTally",
+    "column_types", "design_parameters", "evaluate_designs", "iter_sweep", "iter_values",
+    "run_sweep", "scaled_similarity", "sweep_from_dict", "sweep_warnings", "warnings_for",
+    "write_csv",
 )  # fmt: skip
