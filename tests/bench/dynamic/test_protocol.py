@@ -69,7 +69,7 @@ def test_splitter_reassembles_any_chunking(fs: list[P.Frame], chunk: int) -> Non
         P.Setpoints(1024, (0.5, -1.25, 3.0)),
         P.Start(7, 120_000),
         P.Stop(P.EV_HOST_WATCHDOG),
-        P.Gains('{"format":"magsea-controller"}'),
+        P.Gains(4096, 9000, b'{"format":"magsea-controller"}'),
         P.Limits(12.5, 0.125, 100),
         P.Heartbeat(5),
     ],

@@ -31,6 +31,9 @@ link) while the board keeps running.
 from __future__ import annotations
 
 import contextlib
+import copy
+import functools
+import json
 import math
 import os
 import select
@@ -101,6 +104,7 @@ class DynamicEmulatorConfig:
             raise input_error("setpoint_buffer", "be within [16, 1048576]", self.setpoint_buffer)
 
 
+@functools.lru_cache(maxsize=4)
 def emulator_plant(preset: str | None = None) -> Any:
     """The plant the emulator runs: ``hardware`` assumptions, non-linear, with its spring."""
     from magsea.core.assumptions import assumption_set
@@ -113,12 +117,24 @@ def emulator_plant(preset: str | None = None) -> Any:
     return hw, hw.plant("nonlinear", hw.spring())
 
 
-def default_controller_json(assumptions: Any, plant: Any, rate_hz: float) -> dict[str, Any]:
+def default_controller_json(preset: str | None, rate_hz: float) -> dict[str, Any]:
     """The board's controller at boot: the hardware assumptions' scheduled dlqr at the
-    board's rate, exported (``core.controller_step``)."""
+    board's rate with the difference estimator of the torque rate (a board measures
+    no torque rate), exported (``core.controller_step``)."""
+    return copy.deepcopy(_default_controller_json(preset, float(rate_hz)))
+
+
+@functools.lru_cache(maxsize=4)
+def _default_controller_json(preset: str | None, rate_hz: float) -> dict[str, Any]:
     from magsea.core.controller_step import export_controller
 
-    ctl = assumptions.controller("scheduled", spring=plant.spring, sample_rate_hz=float(rate_hz))
+    assumptions, plant = emulator_plant(preset)
+    ctl = assumptions.controller(
+        "scheduled",
+        spring=plant.spring,
+        sample_rate_hz=float(rate_hz),
+        torque_rate_estimator="difference",
+    )
     exported = export_controller(
         ctl, plant.params, plant.spring, drivetrain=plant.drivetrain, stop=plant.stop
     )
@@ -152,7 +168,11 @@ class DynamicBoardEmulator:
         self._rt = RealtimePlant(self.plant, sample_rate_hz=float(cfg.rate_hz))
         self._rt.step(0.0)  # compile (or load) the integrator before the board runs
         p = self.plant.params
-        self._g, self._n, self._r = p.torque_constant_nm_per_a, p.gear_ratio, p.winding_resistance_ohm
+        self._g, self._n, self._r = (
+            p.torque_constant_nm_per_a,
+            p.gear_ratio,
+            p.winding_resistance_ohm,
+        )
         travel = self.plant.stop.travel_rad if self.plant.stop is not None else math.radians(20)
         peak = self.plant.drivetrain.peak_current_a if self.plant.drivetrain else 15.0
         self.default_limits = P.Limits(
@@ -171,9 +191,9 @@ class DynamicBoardEmulator:
         self._controller: Any = None
         self._controller_json: dict[str, Any] | None = None
         self._ctrl_every = 1
+        self._gains_buffer = bytearray()
         self._reset_state()
-        with contextlib.suppress(ImportError):
-            self.load_gains(default_controller_json(self.assumptions, self.plant, cfg.rate_hz))
+        self.load_gains(default_controller_json(cfg.preset, cfg.rate_hz))
         self.frames_sent = 0
         self.frames_dropped = 0
         self.packets_dropped = 0
@@ -295,9 +315,13 @@ class DynamicBoardEmulator:
                 "deflection_rad": defl.tolist(),
                 "torque_nm": np.asarray(spring.torque_nm(defl)).tolist(),
                 "stiffness_nm_per_rad": np.asarray(spring.stiffness_nm_per_rad(defl)).tolist(),
-                "stiffness_at_zero_nm_per_rad": float(spring.stiffness_nm_per_rad(np.array([0.0]))[0]),
+                "stiffness_at_zero_nm_per_rad": float(
+                    spring.stiffness_nm_per_rad(np.array([0.0]))[0]
+                ),
             },
-            "drivetrain": None if self.plant.drivetrain is None else self.plant.drivetrain.to_dict(),
+            "drivetrain": None
+            if self.plant.drivetrain is None
+            else self.plant.drivetrain.to_dict(),
             "stop": None if self.plant.stop is None else self.plant.stop.to_dict(),
             "sensors": {
                 "motor_counts_per_rev": cfg.motor_counts_per_rev,
@@ -465,10 +489,14 @@ class DynamicBoardEmulator:
         if enabled:
             trip: tuple[int, float, str] | None = None
             if abs(i_meas) > lim.current_a:
-                trip = (P.EV_OVER_CURRENT, i_meas, f"current {i_meas:.3f} A beyond {lim.current_a:g} A")
+                trip = (
+                    P.EV_OVER_CURRENT,
+                    i_meas,
+                    f"current {i_meas:.3f} A beyond {lim.current_a:g} A",
+                )
             elif abs(defl_m) > lim.deflection_rad:
-                trip = (P.EV_DEFLECTION, defl_m,
-                        f"deflection {defl_m:.4f} rad beyond {lim.deflection_rad:.4f} rad")  # fmt: skip
+                msg = f"deflection {defl_m:.4f} rad beyond {lim.deflection_rad:.4f} rad"
+                trip = (P.EV_DEFLECTION, defl_m, msg)
             elif lim.watchdog_ms and (time.monotonic() - self._last_host_t) * 1e3 > lim.watchdog_ms:
                 silent = (time.monotonic() - self._last_host_t) * 1e3
                 trip = (P.EV_HOST_WATCHDOG, silent, f"no command from the host for {silent:.0f} ms")
@@ -571,15 +599,23 @@ class DynamicBoardEmulator:
             self._limits = msg
             return P.Ack(t, P.ACK_OK, 0)
         if isinstance(msg, P.Gains):
-            if self._experiment is not None:
+            if self._experiment is not None and self._experiment.started:
                 return P.Ack(t, P.ACK_NOT_NOW, 0)
+            if msg.offset == 0:
+                self._gains_buffer = bytearray()
+            buf = self._gains_buffer
+            if msg.offset != len(buf) or msg.total > 1 << 20:
+                return P.Ack(t, P.ACK_BAD_VALUE, len(buf))
+            buf += msg.data
+            if len(buf) < msg.total:
+                return P.Ack(t, P.ACK_OK, len(buf))
             try:
-                import json
-
-                self.load_gains(json.loads(msg.json_text))
-            except (ValueError, TypeError, ImportError):
-                return P.Ack(t, P.ACK_BAD_GAINS, 0)
-            return P.Ack(t, P.ACK_OK, len(msg.json_text))
+                self.load_gains(json.loads(bytes(buf).decode("utf-8")))
+            except (ValueError, TypeError, KeyError):
+                return P.Ack(t, P.ACK_BAD_GAINS, len(buf))
+            finally:
+                self._gains_buffer = bytearray()
+            return P.Ack(t, P.ACK_OK, len(buf))
         if isinstance(msg, P.Start):
             if self._tripped or self._mode == P.MODE_OFF:
                 return P.Ack(t, P.ACK_NOT_NOW, 0)

@@ -71,7 +71,12 @@ MODE_OFF = 0
 MODE_CURRENT = 1  # set-point: motor current in A (the driver's current loop)
 MODE_TORQUE = 2  # set-point: torque in Nm, the on-board controller closes the loop
 MODE_OPEN_LOOP = 3  # set-point: motor terminal voltage in V
-MODES = {"off": MODE_OFF, "current": MODE_CURRENT, "torque": MODE_TORQUE, "open_loop": MODE_OPEN_LOOP}
+MODES = {
+    "off": MODE_OFF,
+    "current": MODE_CURRENT,
+    "torque": MODE_TORQUE,
+    "open_loop": MODE_OPEN_LOOP,
+}
 MODE_NAMES = {v: k for k, v in MODES.items()}
 SETPOINT_UNITS = {MODE_OFF: "", MODE_CURRENT: "A", MODE_TORQUE: "Nm", MODE_OPEN_LOOP: "V"}
 
@@ -321,7 +326,9 @@ class Hello(Message):
         size = struct.calcsize("<" + cls.FORMAT)
         if len(body) < size:
             raise ProtocolError(
-                f"Hello needs at least {size} bytes, got {len(body)}", field="packet", value=len(body)
+                f"Hello needs at least {size} bytes, got {len(body)}",
+                field="packet",
+                value=len(body),
             )
         fields = struct.unpack("<" + cls.FORMAT, body[:size])
         return cls(*fields, name=body[size:].decode("utf-8", errors="replace"))
@@ -461,22 +468,42 @@ class Stop(Message):
 
 @dataclass(frozen=True)
 class Gains(Message):
-    """Upload the on-board controller: the JSON of ``core.controller_step``'s export."""
+    """One chunk of the on-board controller's upload: bytes ``offset..`` of ``total`` of
+    the JSON of ``core.controller_step``'s export (UTF-8). The board loads the
+    controller when the last chunk arrives; chunks go in order."""
 
     TYPE: ClassVar[int] = T_GAINS
-    FORMAT: ClassVar[str] = ""
-    json_text: str = "{}"
+    FORMAT: ClassVar[str] = "II"
+    offset: int
+    total: int
+    data: bytes = b""
+
+    #: Bytes of JSON in one chunk.
+    CHUNK: ClassVar[int] = 4096
+
+    def values(self) -> tuple[Any, ...]:
+        return (self.offset, self.total)
 
     def pack(self) -> bytes:
-        return bytes([self.TYPE]) + self.json_text.encode("utf-8")
+        return super().pack() + self.data
 
     @classmethod
     def unpack(cls, body: bytes) -> Gains:
-        return cls(body.decode("utf-8", errors="replace"))
+        if len(body) < 8:
+            raise ProtocolError("Gains too short", field="packet", value=len(body))
+        offset, total = struct.unpack("<II", body[:8])
+        return cls(offset, total, bytes(body[8:]))
 
     @classmethod
-    def of(cls, data: dict[str, Any]) -> Gains:
-        return cls(json.dumps(data, separators=(",", ":")))
+    def chunks(cls, data: dict[str, Any] | str) -> list[Gains]:
+        """The upload of a controller (its dict or JSON text) as chunks.
+
+        >>> [len(c.data) for c in Gains.chunks("x" * 9000)]
+        [4096, 4096, 808]
+        """
+        text = data if isinstance(data, str) else json.dumps(data, separators=(",", ":"))
+        raw = text.encode("utf-8")
+        return [cls(i, len(raw), raw[i : i + cls.CHUNK]) for i in range(0, len(raw), cls.CHUNK)]
 
 
 @dataclass(frozen=True)
@@ -505,7 +532,20 @@ class Heartbeat(Message):
 
 MESSAGES: dict[int, type[Message]] = {
     m.TYPE: m
-    for m in (Frame, Hello, Ack, Event, HelloRequest, SetMode, Setpoints, Start, Stop, Gains, Limits, Heartbeat)
+    for m in (
+        Frame,
+        Hello,
+        Ack,
+        Event,
+        HelloRequest,
+        SetMode,
+        Setpoints,
+        Start,
+        Stop,
+        Gains,
+        Limits,
+        Heartbeat,
+    )
 }
 
 
