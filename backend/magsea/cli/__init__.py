@@ -1,7 +1,7 @@
 """The ``magsea`` command line.
 
-Each area registers its sub-commands from its own module (``element``, ``control``,
-``server``, ``bench``); this module only builds the parser and maps errors to exit
+Each area registers its sub-commands from its own module (``element``, ``sheets``,
+``control``, ``server``, ``bench``); this module only builds the parser and maps errors to exit
 codes, so a bad input prints one line, never a traceback. Building the parser imports
 no numerical or web library (the commands import them), so ``magsea --help`` is quick.
 """
@@ -14,14 +14,14 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, TypeGuard
 
 from magsea import __version__
-from magsea.cli import bench, control, element, server, verify
+from magsea.cli import bench, control, element, server, sheets, verify
 from magsea.errors import MagseaError
 
 if TYPE_CHECKING:
     from pydantic import ValidationError
 
 #: The modules that register sub-commands (``register(subparsers)``), in --help order.
-COMMAND_MODULES = (element, verify, control, server, bench)
+COMMAND_MODULES = (element, verify, sheets, control, server, bench)
 
 
 def build_parser() -> argparse.ArgumentParser:
