@@ -11,40 +11,27 @@ from numpy.testing import assert_allclose
 
 from magsea.core.assumptions import assumption_set
 from magsea.core.control import parse_controller
-from magsea.core.controller_step import ExportedController, StiffnessModel, export_controller
+from magsea.core.controller_step import (
+    ExportedController,
+    StiffnessModel,
+    export_controller,
+    sampled_inputs,
+)
 from magsea.core.plant import ActuatorParams
 from magsea.core.simulate import parse_scenario, simulate
-from magsea.core.simulate.setup import hardware_state0
 from magsea.core.springs import okken2021_polynomial_spring, polynomial_spring
 from magsea.errors import ControlError, DataError
 
 
 def _sampled(assumptions: str, text: str, scenario: str = "step:0:5", **options: object):
-    """Simulate; return the export, the simulator's inputs at each sample and its commands."""
+    """Simulate; return the export and the simulator's inputs and currents at each sample."""
     aset = assumption_set(assumptions)
     spring = aset.spring()
     plant = aset.plant("nonlinear", spring)
     ctl = aset.controller(text, spring=spring, **options)
-    sc = parse_scenario(scenario)
-    res = simulate(plant, ctl, sc, warn=False)
+    res = simulate(plant, ctl, parse_scenario(scenario), warn=False)
     ex = export_controller(ctl, plant.params, spring, drivetrain=plant.drivetrain, stop=plant.stop)
-    s = res.series
-    hold = round(1.0 / (ctl.sample_rate_hz * res.dt_s))
-    idx = np.arange(0, res.time_s.size, hold)
-    hot = None
-    if plant.drivetrain is not None:
-        top = plant.drivetrain.max_winding_temperature_rise_k
-        hot = s["winding_temperature_rise_k"][idx] >= top
-    inputs = {
-        "reference_nm": s["reference_nm"][idx],
-        "torque_nm": s["torque_nm"][idx],
-        "deflection_rad": s["deflection_rad"][idx],
-        "torque_rate_nm_per_s": s["torque_rate_nm_per_s"][idx],
-        "thermal_limited": hot,
-    }
-    _, u0 = hardware_state0(plant, sc.initial_torque_nm)
-    want = s["current_command_a" if "current_command_a" in s else "current_a"][idx]
-    return ex, inputs, u0, want, s, idx
+    return ex, sampled_inputs(res, plant, ctl), res
 
 
 CASES = [
@@ -64,14 +51,13 @@ CASES = [
 def test_step_reproduces_the_simulators_commands(
     assumptions: str, text: str, options: dict[str, object]
 ) -> None:
-    ex, inputs, u0, want, s, idx = _sampled(assumptions, text, **options)
-    run = ex.run(**inputs, holding_current_a=u0)
+    ex, inputs, res = _sampled(assumptions, text, **options)
+    run = ex.run(**inputs.as_kwargs())
+    want = inputs.current_a
     assert_allclose(run.current_a, want, rtol=1e-9, atol=1e-12)
-    if "torque_rate_estimate_nm_per_s" in s:
-        assert_allclose(
-            run.rate_estimate_nm_per_s, s["torque_rate_estimate_nm_per_s"][idx],
-            rtol=1e-9, atol=1e-9,
-        )  # fmt: skip
+    if "torque_rate_estimate_nm_per_s" in res.series:
+        recorded = np.interp(inputs.time_s, res.time_s, res.series["torque_rate_estimate_nm_per_s"])
+        assert_allclose(run.rate_estimate_nm_per_s, recorded, rtol=1e-9, atol=1e-9)
     # the run exercises the limit and, when scheduled, a range of stiffness
     assert np.max(np.abs(want)) > 1.0
     if ex.scheduled:
@@ -79,7 +65,8 @@ def test_step_reproduces_the_simulators_commands(
 
 
 def test_hardware_export_carries_the_drivetrain_limits_and_the_dlqr_table() -> None:
-    ex, inputs, u0, want, _, _ = _sampled("hardware", "scheduled")
+    ex, inputs, _ = _sampled("hardware", "scheduled")
+    want = inputs.current_a
     aset = assumption_set("hardware")
     dt = aset.drivetrain
     assert dt is not None
@@ -90,18 +77,17 @@ def test_hardware_export_carries_the_drivetrain_limits_and_the_dlqr_table() -> N
     assert ex.schedule == "table" and ex.delay_samples == 1 and ex.gains.shape[1] == 4
     assert np.max(want) == pytest.approx(dt.peak_current_a)  # the step saturates
     # a hot winding holds the continuous limit
-    hot = ex.run(**{**inputs, "thermal_limited": np.ones(want.size, dtype=bool)},
-                 holding_current_a=u0)  # fmt: skip
+    hot = ex.run(**{**inputs.as_kwargs(), "thermal_limited": np.ones(want.size, dtype=bool)})
     assert np.max(np.abs(hot.command_a)) == pytest.approx(ex.continuous_current_a)
 
 
 def test_json_round_trip_runs_the_same() -> None:
-    ex, inputs, u0, _, _, _ = _sampled("hardware", "scheduled")
+    ex, inputs, _ = _sampled("hardware", "scheduled")
     text = json.dumps(ex.to_dict(), allow_nan=False)
     back = ExportedController.from_dict(json.loads(text))
     assert back.to_dict() == ex.to_dict()
-    a = ex.run(**inputs, holding_current_a=u0).current_a
-    b = back.run(**inputs, holding_current_a=u0).current_a
+    a = ex.run(**inputs.as_kwargs()).current_a
+    b = back.run(**inputs.as_kwargs()).current_a
     assert np.array_equal(a, b)
 
 

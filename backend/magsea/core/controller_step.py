@@ -48,9 +48,11 @@ __all__ = [
     "ControllerStep",
     "ExportedController",
     "FractionGains",
+    "SampledInputs",
     "StepRun",
     "StiffnessModel",
     "export_controller",
+    "sampled_inputs",
 ]
 
 #: Name and version of the JSON format of :meth:`ExportedController.to_dict`.
@@ -423,14 +425,15 @@ class ExportedController:
         if hot.size != n:
             raise input_error("thermal_limited", f"have {n} values", hot.size, cls=DataError)
         step = self.runner(holding_current_a)
-        out = np.empty((5, n))
+        out = np.empty((6, n))
         for i in range(n):
             out[0, i] = step.step(ref[i], tau[i], defl[i], rate[i], thermal_limited=bool(hot[i]))
             out[1, i] = step.command_a
             out[2, i] = step.rate_estimate_nm_per_s
             out[3, i] = step.stiffness_estimate_nm_per_rad
             out[4, i] = step.n2_a_s_per_nm
-        return StepRun(out[0], out[1], out[2], out[3], out[4])
+            out[5, i] = step.term_scale_a
+        return StepRun(out[0], out[1], out[2], out[3], out[4], out[5])
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form (format :data:`FORMAT`, version :data:`FORMAT_VERSION`)."""
@@ -507,7 +510,10 @@ class StepRun:
     """Outputs of :meth:`ExportedController.run`, one value per sample.
 
     ``current_a`` is the current applied at the sample (the command of
-    ``delay_samples`` samples before); ``command_a`` the clamped command computed at it.
+    ``delay_samples`` samples before); ``command_a`` the clamped command computed at it;
+    ``term_scale_a`` the sum of the magnitudes of the law's terms at it (the scale of the
+    rounding error of a finite-precision implementation: the terms cancel where the
+    command is small).
     """
 
     current_a: NDArray[np.float64]
@@ -515,6 +521,7 @@ class StepRun:
     rate_estimate_nm_per_s: NDArray[np.float64]
     stiffness_estimate_nm_per_rad: NDArray[np.float64]
     n2_a_s_per_nm: NDArray[np.float64]
+    term_scale_a: NDArray[np.float64]
 
 
 class ControllerStep:
@@ -547,6 +554,7 @@ class ControllerStep:
         self.stiffness_estimate_nm_per_rad = math.nan
         self.n2_a_s_per_nm = 0.0
         self.unclamped_command_a = math.nan
+        self.term_scale_a = 0.0
         self.command_a = u0
         self.current_a = u0
         self.held = False
@@ -595,10 +603,16 @@ class ControllerStep:
         for j in range(ex.delay_samples, 0, -1):
             hist[j] = hist[j - 1]
         row, held = ex.gains_at(k_est)
-        u = float(row[2]) * float(reference_nm) - float(row[0]) * float(torque_nm)
-        u -= float(row[1]) * rate
+        t_ff = float(row[2]) * float(reference_nm)
+        t_1 = float(row[0]) * float(torque_nm)
+        t_2 = float(row[1]) * rate
+        u = t_ff - t_1
+        u -= t_2
+        scale = abs(t_ff) + abs(t_1) + abs(t_2)
         for j in range(1, ex.delay_samples + 1):
-            u -= float(row[2 + j]) * hist[j]
+            t_m = float(row[2 + j]) * hist[j]
+            u -= t_m
+            scale += abs(t_m)
         lim = ex.current_limit_a(thermal_limited)
         u_c = min(max(u, -lim), lim)
         hist[0] = u_c
@@ -606,6 +620,7 @@ class ControllerStep:
         self.stiffness_estimate_nm_per_rad = k_est
         self.n2_a_s_per_nm = float(row[1])
         self.unclamped_command_a = u
+        self.term_scale_a = scale
         self.command_a = u_c
         self.held = held
         self.clamped = u_c != u
@@ -734,6 +749,95 @@ def export_controller(
         continuous_current_a=None if math.isinf(cont) else cont,
         fraction=fraction,
         info=meta,
+    )
+
+
+@dataclass(frozen=True)
+class SampledInputs:
+    """What a simulated discrete controller read at each of its samples, and what it applied.
+
+    The keyword arguments of :meth:`ExportedController.run` (``as_kwargs``) plus
+    ``current_a``, the current the simulator applied after each sample.
+    """
+
+    time_s: NDArray[np.float64]
+    reference_nm: NDArray[np.float64]
+    torque_nm: NDArray[np.float64]
+    deflection_rad: NDArray[np.float64]
+    torque_rate_nm_per_s: NDArray[np.float64]
+    thermal_limited: NDArray[np.bool_]
+    holding_current_a: float
+    current_a: NDArray[np.float64]
+
+    def as_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of :meth:`ExportedController.run`."""
+        return {
+            "reference_nm": self.reference_nm,
+            "torque_nm": self.torque_nm,
+            "deflection_rad": self.deflection_rad,
+            "torque_rate_nm_per_s": self.torque_rate_nm_per_s,
+            "thermal_limited": self.thermal_limited,
+            "holding_current_a": self.holding_current_a,
+        }
+
+
+def sampled_inputs(result: Any, plant: Plant, controller: Controller) -> SampledInputs:
+    """The controller's inputs at each sample of a simulation, read from its record.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run of ``plant`` and ``controller`` recorded at every integrator step (the
+        default for a step scenario) and without load-cell noise.
+    plant, controller : Plant, Controller
+        What was simulated.
+
+    Returns
+    -------
+    SampledInputs
+
+    Raises
+    ------
+    ControlError
+        A continuous controller, a record that skips steps, load-cell noise or backlash
+        (the measured values are then not in the record).
+    """
+    from magsea.core.simulate.setup import hardware_state0
+
+    if controller.sample_rate_hz is None:
+        raise input_error("sample_rate_hz", "be given (a discrete controller)", None,
+                          cls=ControlError)  # fmt: skip
+    if controller.load_cell_noise_nm:
+        raise input_error("load_cell_noise_nm", "be 0 to replay a run from its record",
+                          controller.load_cell_noise_nm, cls=ControlError)  # fmt: skip
+    d = plant.drivetrain
+    if d is not None and d.backlash_rad > 0.0:
+        raise input_error("backlash_rad", "be 0 to replay a run from its record",
+                          d.backlash_rad, cls=ControlError)  # fmt: skip
+    s = result.series
+    t = np.asarray(s["time_s"])
+    hold = round(1.0 / (controller.sample_rate_hz * result.dt_s))
+    if t.size > 1 and not math.isclose(t[1] - t[0], result.dt_s, rel_tol=1e-9):
+        raise input_error("record_rate_hz", "be every integrator step to replay a run",
+                          1.0 / (t[1] - t[0]), cls=ControlError)  # fmt: skip
+    idx = np.arange(0, t.size, hold)
+    if d is not None:
+        hot = np.asarray(s["winding_temperature_rise_k"])[idx] >= d.max_winding_temperature_rise_k
+    else:
+        hot = np.zeros(idx.size, dtype=bool)
+    sc = result.scenario
+    initial = float(sc["tau0_nm"] if sc["kind"] == "step" else sc["offset_nm"])
+    _, u0 = hardware_state0(plant, initial)
+    applied = s["current_command_a"] if "current_command_a" in s else s["current_a"]
+    return SampledInputs(
+        t[idx],
+        np.asarray(s["reference_nm"])[idx],
+        np.asarray(s["torque_nm"])[idx],
+        np.asarray(s["deflection_rad"])[idx],
+        np.asarray(s["torque_rate_nm_per_s"])[idx],
+        hot,
+        float(u0),
+        np.asarray(applied)[idx],
     )
 
 
