@@ -133,6 +133,28 @@ TABLE_2_2_WITH_DEMAGNETISATION = RequirementSet(
 )
 
 
+#: Built-in requirement sets by the name the command line and the API take (the database
+#: seeds Table 2.2 under the same name).
+REQUIREMENT_SETS: dict[str, RequirementSet] = {
+    "okken2021-table-2.2": THESIS_TABLE_2_2,
+    "okken2021-table-2.2-demagnetisation": TABLE_2_2_WITH_DEMAGNETISATION,
+}
+
+
+def requirement_set_named(name: str) -> RequirementSet:
+    """A built-in requirement set by name (:data:`REQUIREMENT_SETS`).
+
+    Examples
+    --------
+    >>> requirement_set_named("okken2021-table-2.2").name
+    'Okken (2021) Table 2.2'
+    """
+    if name not in REQUIREMENT_SETS:
+        known = ", ".join(REQUIREMENT_SETS)
+        raise input_error("requirements", f"be one of {known}", name, allowed=known)
+    return REQUIREMENT_SETS[name]
+
+
 # bounds are inclusive up to rounding (2 * (0.06 + 0.006) is not exactly 0.132)
 _TOLERANCE = 1e-9
 

@@ -275,7 +275,7 @@ SCALED_NOT_SIMILAR_NOTE = (
 
 
 def scaled_similarity(
-    spec: SweepSpec, cols: Mapping[str, Any]
+    spec: EvaluationSettings, cols: Mapping[str, Any]
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Relative aspect-ratio differences of each design's magnet from the base magnet.
 
@@ -710,7 +710,7 @@ def _curves_of(
     return out
 
 
-def _design_of(spec: SweepSpec, g: Mapping[str, Any]) -> ElementDesign:
+def _design_of(spec: EvaluationSettings, g: Mapping[str, Any]) -> ElementDesign:
     return spec.base.replace(
         magnet_type=g["magnet_type"],
         n_arms=int(g["n_arms"]),
@@ -719,10 +719,11 @@ def _design_of(spec: SweepSpec, g: Mapping[str, Any]) -> ElementDesign:
         outer_radius_m=float(g["outer_radius_m"]),
         magnet_width_m=float(g["magnet_width_m"]),
         magnet_height_m=float(g["magnet_height_m"]),
+        face_setback_m=float(g.get("face_setback_m", spec.base.face_setback_m)),
     )
 
 
-def _reason(spec: SweepSpec, g: Mapping[str, Any]) -> str:
+def _reason(spec: EvaluationSettings, g: Mapping[str, Any]) -> str:
     """Why a design is infeasible, in the words of :meth:`ElementDesign.validate`."""
     try:
         _design_of(spec, g)
@@ -812,15 +813,58 @@ def evaluate_designs(
     }
 
 
+class EvaluationSettings(Protocol):
+    """What the evaluation of resolved designs needs (a :class:`SweepSpec` has it)."""
+
+    @property
+    def base(self) -> ElementDesign: ...
+    @property
+    def points(self) -> int: ...
+    @property
+    def requirements(self) -> RequirementSet: ...
+    @property
+    def force_model(self) -> ForceModel: ...
+
+
 def _evaluate_chunk(
     spec: SweepSpec,
     indexed: Sequence[tuple[int, dict[str, Any]]],
     physics: Mapping[SizeKey, ForceCurve] | None = None,
 ) -> list[dict[str, Any]]:
     """Rows of a chunk of designs (runs in a worker)."""
+    params = [p for _, p in indexed]
+    if spec.force_model == "physics" and physics is None:
+        physics = physics_curves(spec, params)
+    rows = evaluate_columns(spec, _resolve_columns(spec, params), physics)
+    return [{"index": i, **row} for (i, _), row in zip(indexed, rows, strict=True)]
+
+
+def evaluate_columns(
+    spec: EvaluationSettings,
+    cols: Mapping[str, NDArray[Any]],
+    physics: Mapping[SizeKey, ForceCurve] | None = None,
+) -> list[dict[str, Any]]:
+    """Rows (parameters, metrics, verdicts) of designs given as resolved columns.
+
+    Parameters
+    ----------
+    spec : SweepSpec or EvaluationSettings
+        The base design (every field not in ``cols``), points, requirements, force model.
+    cols : mapping of str to ndarray, shape (d,)
+        ``magnet_type``, ``n_arms``, ``free_travel_rad``, ``beta_rad``, ``inner_radius_m``,
+        ``outer_radius_m``, ``magnet_width_m``, ``magnet_length_m``, ``magnet_height_m``,
+        ``remanence_t``, ``face_setback_m`` of each design (what a sweep resolves).
+    physics : mapping, optional
+        Force model ``"physics"``: the curve at 1 T of every feasible design's magnet size.
+
+    Returns
+    -------
+    list of dict
+        One row per design, as a sweep's rows without ``index``.
+    """
     base = spec.base
-    cols = _resolve_columns(spec, [p for _, p in indexed])
-    count = len(indexed)
+    cols = dict(cols)
+    count = len(cols["n_arms"])
     feasible = _feasible(cols)
     # the torque factor of each design: stacking, and the force model's scaling; the
     # model geometry is the design's, or (scaled) the design's divided by s_a
@@ -838,7 +882,7 @@ def _evaluate_chunk(
         cols["_setback"] = cols["face_setback_m"] / s_a
     else:
         if physics is None:
-            physics = physics_curves(spec, [p for _, p in indexed])
+            raise input_error("physics", "hold the force curves of the physics model", None)
         keys = _size_keys(cols)
         for j in np.flatnonzero(feasible):
             curves[j] = physics[keys[j]]
@@ -882,16 +926,11 @@ def _evaluate_chunk(
         )
     table["force_model_note"] = [SCALED_NOT_SIMILAR_NOTE if f else "" for f in flagged]
     names = list(table)
-    rows = []
-    for pos, (i, _) in enumerate(indexed):
-        row = {"index": i}
-        row.update({name: table[name][pos] for name in names})
-        rows.append(row)
-    return rows
+    return [{name: table[name][pos] for name in names} for pos in range(count)]
 
 
 def _group_metrics(
-    spec: SweepSpec,
+    spec: EvaluationSettings,
     curve: ForceCurve,
     magnet_type: str,
     cols: Mapping[str, NDArray[Any]],
@@ -913,10 +952,10 @@ def _group_metrics(
     k0 = out["base_stiffness_nm_per_rad"]
     k_max = np.max(k, axis=1)
     h = cols["magnet_height_m"] * base.thickness_scale
+    setback = cols["face_setback_m"]
     one = _one_magnet_volume(
-        magnet_type, cols["magnet_width_m"], r2 - r1, h, cols["beta_rad"], r1, r2,
-        base.face_setback_m,
-    )  # fmt: skip
+        magnet_type, cols["magnet_width_m"], r2 - r1, h, cols["beta_rad"], r1, r2, setback
+    )
     count = (4 if magnet_type == "box" else 2) * n
     volume = count * one
     mass = volume * base.magnet_density_kg_per_m3
@@ -945,7 +984,7 @@ def _group_metrics(
         "outer_diameter_m": 2.0 * (r2 + base.rim_width_m),
         "thickness_m": h + base.axial_margin_m,
         "deflection_limit_rad": np.max(out["deflection_rad"], axis=1),
-        "min_gap_m": np.full(n.shape, 2.0 * base.face_setback_m),
+        "min_gap_m": 2.0 * setback,
     }
 
 
@@ -1183,9 +1222,9 @@ def iter_values(low: float, high: float, count: int) -> list[float]:
 
 
 __all__ = (
-    "AXES", "DEFAULT_WINDOW", "SCALED_NOT_SIMILAR_NOTE", "SIMILARITY_TOLERANCE", "Executor",
-    "InlineExecutor", "SharingExecutor", "SweepResult", "SweepSpec", "SweepTally",
-    "column_types", "design_parameters", "evaluate_designs", "iter_sweep", "iter_values",
-    "run_sweep", "scaled_similarity", "sweep_from_dict", "sweep_warnings", "warnings_for",
-    "write_csv",
+    "AXES", "DEFAULT_WINDOW", "SCALED_NOT_SIMILAR_NOTE", "SIMILARITY_TOLERANCE",
+    "EvaluationSettings", "Executor", "InlineExecutor", "SharingExecutor", "SweepResult",
+    "SweepSpec", "SweepTally", "column_types", "design_parameters", "evaluate_columns",
+    "evaluate_designs", "iter_sweep", "iter_values", "run_sweep", "scaled_similarity",
+    "sweep_from_dict", "sweep_warnings", "warnings_for", "write_csv",
 )  # fmt: skip
