@@ -72,6 +72,26 @@ class Settings(BaseSettings):
         description="Largest estimated single-core time of one 3-D verification, s.",
     )  # fmt: skip
 
+    # Where sweeps (and optimisations) run, see the README's "Engines" section.
+    engine: Literal["local", "dask"] = Field(
+        default="local",
+        description="local: this machine's processes; dask: a Dask cluster (magsea[dask]).",
+    )
+    dask_scheduler: str | None = Field(
+        default=None,
+        description="Dask: an existing cluster's scheduler (tcp://host:8786); default an "
+        "embedded cluster of dask_workers processes, started with the first job.",
+    )
+    dask_workers: int | None = Field(
+        default=None, ge=1, le=256, description="Dask: processes of the embedded cluster."
+    )
+    sweep_parquet_designs: int = Field(
+        default=5000,
+        ge=0,
+        description="Sweeps of at least this many designs keep their rows in a Parquet file "
+        "in data_dir/results (the database holds the job and a summary).",
+    )
+
     # HTTP server limits (uvicorn), see the README's "Limits" section.
     http_keep_alive_timeout_s: int = Field(
         default=5, ge=1, le=600, description="Idle keep-alive connections close after this."
@@ -126,6 +146,8 @@ class Settings(BaseSettings):
         "emulator_rate_hz",
         "emulator_time_scale",
         "emulator_seed",
+        "dask_scheduler",
+        "dask_workers",
         mode="before",
     )
     @classmethod

@@ -48,6 +48,8 @@ from magsea.api.routes import (
 from magsea.api.schemas.common import errors
 from magsea.api.security import OriginGuard
 from magsea.api.services import bench as bench_service
+from magsea.api.services.compute import compute_config
+from magsea.compute.engines import Compute
 from magsea.config import Settings
 from magsea.db import repo
 from magsea.db.migrate import current_revision, upgrade
@@ -200,9 +202,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     engine = make_engine(settings.resolved_database_url)
     session_factory = make_session_factory(engine)
     jobs = JobManager(session_factory, workers=settings.job_workers)
+    compute = Compute(compute_config(settings))
     context = AppContext(
-        settings=settings, engine=engine, session_factory=session_factory, jobs=jobs
-    )
+        settings=settings, engine=engine, session_factory=session_factory, jobs=jobs,
+        compute=compute,
+    )  # fmt: skip
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -214,6 +218,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 yield
         finally:
             await run_in_threadpool(jobs.shutdown)
+            await run_in_threadpool(compute.close)  # an embedded cluster's workers end here
             engine.dispose()
 
     app = FastAPI(

@@ -26,6 +26,7 @@ from magsea.api.jobs import JobManager
 from magsea.api.security import token_from_subprotocols
 from magsea.api.services.bench import running_acquisition
 from magsea.bench.acquisition import Acquisition
+from magsea.compute.engines import Compute
 from magsea.config import Settings
 from magsea.db.session import session_scope
 from magsea.errors import DeviceError
@@ -52,6 +53,8 @@ class AppContext:
     engine: Engine
     session_factory: sessionmaker[Session]
     jobs: JobManager
+    #: Where sweeps and optimisations run (Settings.engine).
+    compute: Compute
     #: Services started in the lifespan (e.g. the bench acquisition), by name.
     services: dict[str, Any] = field(default_factory=dict)
     migration_revision: str | None = None
@@ -80,6 +83,11 @@ def get_db(conn: HTTPConnection) -> Iterator[Session]:
 def get_jobs(conn: HTTPConnection) -> JobManager:
     """The background job runner."""
     return get_context(conn).jobs
+
+
+def get_compute(conn: HTTPConnection) -> Compute:
+    """The engine sweeps and optimisations run on."""
+    return get_context(conn).compute
 
 
 def get_acquisition(conn: HTTPConnection) -> Acquisition:
@@ -159,6 +167,10 @@ async def _jobs_dep(conn: HTTPConnection) -> JobManager:
     return get_jobs(conn)
 
 
+async def _compute_dep(conn: HTTPConnection) -> Compute:
+    return get_compute(conn)
+
+
 async def authorize_dep(conn: HTTPConnection) -> None:
     """:func:`authorize` as a router dependency (no I/O, so it runs on the event loop)."""
     authorize(conn)
@@ -167,5 +179,6 @@ async def authorize_dep(conn: HTTPConnection) -> None:
 DbDep = Annotated[Session, Depends(get_db, scope="function")]
 SettingsDep = Annotated[Settings, Depends(_settings_dep)]
 JobsDep = Annotated[JobManager, Depends(_jobs_dep)]
+ComputeDep = Annotated[Compute, Depends(_compute_dep)]
 ContextDep = Annotated[AppContext, Depends(_context_dep)]
 AcquisitionDep = Annotated[Acquisition, Depends(get_acquisition)]

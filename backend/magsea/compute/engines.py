@@ -282,6 +282,33 @@ class DaskEngine:
         self.close()
 
 
+class Compute:
+    """The engine of a long-lived process (the server): ``local``, or a :class:`DaskEngine`
+    started on the first job that needs it and closed with :meth:`close`."""
+
+    def __init__(self, config: EngineConfig) -> None:
+        self.config = config
+        self._dask = DaskEngine(config) if config.engine == "dask" else None
+
+    @property
+    def name(self) -> Engine:
+        """``"local"`` or ``"dask"``."""
+        return self.config.engine
+
+    def executor(self) -> Executor | None:
+        """The Dask executor (starting the cluster), or None for the local engine."""
+        return None if self._dask is None else self._dask.executor()
+
+    def describe(self) -> dict[str, Any]:
+        """What runs the work (the live worker count once a cluster is up)."""
+        return self.config.describe() if self._dask is None else self._dask.describe()
+
+    def close(self) -> None:
+        """Stop the embedded cluster (or leave the external one)."""
+        if self._dask is not None:
+            self._dask.close()
+
+
 @contextmanager
 def open_executor(config: EngineConfig) -> Iterator[Executor | None]:
     """The executor of ``config`` for the length of a ``with`` block (None: local, the
@@ -294,6 +321,6 @@ def open_executor(config: EngineConfig) -> Iterator[Executor | None]:
 
 
 __all__ = (
-    "ENGINES", "SCHEDULER_ENV", "DaskEngine", "DaskExecutor", "EngineConfig", "engine_config",
-    "open_executor",
+    "ENGINES", "SCHEDULER_ENV", "Compute", "DaskEngine", "DaskExecutor", "EngineConfig",
+    "engine_config", "open_executor",
 )  # fmt: skip

@@ -425,13 +425,36 @@ def write_csv(
     >>> write_csv(buf, spec, iter_sweep(spec)).rows, buf.getvalue() == run_sweep(spec).to_csv()
     (2, True)
     """
-    writer = csv.DictWriter(stream, fieldnames=_row_columns(spec), lineterminator="\n")
-    writer.writeheader()
     tally = SweepTally()
-    for rows in chunks:
-        writer.writerows(_json_row(r) for r in rows)
-        tally.add(rows)
+
+    def counted() -> Iterator[Sequence[Mapping[str, Any]]]:
+        for rows in chunks:
+            tally.add(rows)
+            yield rows
+
+    for text in iter_csv(spec, counted()):
+        stream.write(text)
     return tally
+
+
+def iter_csv(spec: SweepSpec, chunks: Iterable[Sequence[Mapping[str, Any]]]) -> Iterator[str]:
+    """The CSV text of :func:`write_csv` in pieces: the header, then one piece per chunk.
+
+    Examples
+    --------
+    >>> from magsea.core.presets import get_preset
+    >>> spec = SweepSpec(base=get_preset("okken2021-prototype"), grid={"n_arms": [2, 3]})
+    >>> "".join(iter_csv(spec, iter_sweep(spec))) == run_sweep(spec).to_csv()
+    True
+    """
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=_row_columns(spec), lineterminator="\n")
+    writer.writeheader()
+    for rows in itertools.chain([()], chunks):
+        writer.writerows(_json_row(r) for r in rows)
+        yield buf.getvalue()
+        buf.seek(0)
+        buf.truncate()
 
 
 def column_types(spec: SweepSpec) -> dict[str, str]:
@@ -1225,6 +1248,6 @@ __all__ = (
     "AXES", "DEFAULT_WINDOW", "SCALED_NOT_SIMILAR_NOTE", "SIMILARITY_TOLERANCE",
     "EvaluationSettings", "Executor", "InlineExecutor", "SharingExecutor", "SweepResult",
     "SweepSpec", "SweepTally", "column_types", "design_parameters", "evaluate_columns",
-    "evaluate_designs", "iter_sweep", "iter_values", "run_sweep", "scaled_similarity",
-    "sweep_from_dict", "sweep_warnings", "warnings_for", "write_csv",
+    "evaluate_designs", "iter_csv", "iter_sweep", "iter_values", "run_sweep",
+    "scaled_similarity", "sweep_from_dict", "sweep_warnings", "warnings_for", "write_csv",
 )  # fmt: skip

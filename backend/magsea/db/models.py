@@ -105,6 +105,11 @@ class Sweep(JobMixin, Base):
     n_designs: Mapped[int] = mapped_column(Integer, default=0)
     n_rows: Mapped[int] = mapped_column(Integer, default=0)
     n_feasible: Mapped[int] = mapped_column(Integer, default=0)
+    #: Where the rows are when they are not in sweep_rows: a Parquet file, relative to
+    #: the data directory (large sweeps, magsea.compute.results).
+    results_file: Mapped[str | None] = mapped_column(String(500), default=None)
+    #: What the finished sweep came to: engine, storage, counts, warnings.
+    summary: Mapped[dict[str, Any] | None] = mapped_column(JSONType, default=None)
 
     rows: Mapped[list[SweepRow]] = relationship(
         back_populates="sweep", cascade="all, delete-orphan", passive_deletes=True

@@ -337,6 +337,29 @@ def add_sweep_rows(db: Session, *, sweep_id: int, rows: Iterable[dict[str, Any]]
     return sweep.n_rows
 
 
+def set_sweep_results(
+    db: Session,
+    *,
+    sweep_id: int,
+    summary: dict[str, Any],
+    results_file: str | None = None,
+    n_rows: int | None = None,
+    n_feasible: int | None = None,
+) -> Sweep:
+    """Record a finished sweep's summary and, for rows kept in a file, the file (relative
+    to the data directory) with its row counts."""
+    sweep = get_sweep(db, sweep_id=sweep_id)
+    sweep.summary = dict(summary)
+    if results_file is not None:
+        sweep.results_file = results_file
+    if n_rows is not None:
+        sweep.n_rows = n_rows
+    if n_feasible is not None:
+        sweep.n_feasible = n_feasible
+    _flush(db, "sweep")
+    return sweep
+
+
 def list_sweep_rows(
     db: Session, *, sweep_id: int, offset: int = 0, limit: int | None = 100
 ) -> Sequence[SweepRow]:

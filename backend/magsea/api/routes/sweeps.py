@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, BackgroundTasks, Query, Response, WebSocket
+from fastapi.responses import StreamingResponse
 
-from magsea.api.deps import DbDep, JobsDep, SettingsDep
+from magsea.api.deps import ComputeDep, DbDep, JobsDep, SettingsDep
 from magsea.api.jobs import cancel_or_delete, watch_job
 from magsea.api.responses import attachment
 from magsea.api.schemas.common import Accepted, Id, errors
 from magsea.api.schemas.sweeps import SweepCreate, SweepOut, SweepSummary, sweep_summary
-from magsea.api.services.sweeps import start_sweep, sweep_csv
+from magsea.api.services.sweeps import remove_results, start_sweep, sweep_csv, sweep_rows
 from magsea.db import repo
 
 router = APIRouter(tags=["sweeps"])
@@ -25,11 +26,12 @@ def create_sweep(
     body: SweepCreate,
     db: DbDep,
     jobs: JobsDep,
+    compute: ComputeDep,
     settings: SettingsDep,
     background: BackgroundTasks,
 ) -> Accepted:
     """Validate a sweep, store it and queue it; poll it or watch its websocket."""
-    return start_sweep(body, db, jobs, settings.max_sweep_designs, background)
+    return start_sweep(body, db, jobs, compute, settings, background)
 
 
 @router.get("/sweeps", summary="List sweeps, newest first")
@@ -46,21 +48,15 @@ def list_sweeps(db: DbDep) -> list[SweepSummary]:
 def get_sweep(
     sweep_id: Id,
     db: DbDep,
+    settings: SettingsDep,
     offset: int = Query(default=0, ge=0, le=2_000_000),
     limit: int = Query(default=100, ge=1, le=1000),
 ) -> SweepOut:
     """Return a sweep; rows are paged with ``offset`` and ``limit``."""
     record = repo.get_sweep(db, sweep_id=sweep_id)
-    rows = repo.list_sweep_rows(db, sweep_id=sweep_id, offset=offset, limit=limit)
-    return SweepOut.model_validate(
-        {
-            **sweep_summary(record),
-            "spec": record.spec,
-            "offset": offset,
-            "limit": limit,
-            "rows": [r.data for r in rows],
-        }
-    )
+    rows = sweep_rows(db, settings, record, offset=offset, limit=limit)
+    page = {"spec": record.spec, "offset": offset, "limit": limit, "rows": rows}
+    return SweepOut.model_validate(sweep_summary(record) | page)
 
 
 @router.get(
@@ -69,11 +65,11 @@ def get_sweep(
     response_class=Response,
     responses={200: {"content": {"text/csv": {}}, "description": "CSV"}} | errors(404, 409, 422),
 )
-def export_sweep_csv(sweep_id: Id, db: DbDep) -> Response:
+def export_sweep_csv(sweep_id: Id, db: DbDep, settings: SettingsDep) -> Response:
     """All rows of a finished sweep, one line per design, units in the column names."""
     record = repo.get_sweep(db, sweep_id=sweep_id)
-    return Response(
-        sweep_csv(db, record),
+    return StreamingResponse(
+        sweep_csv(db, settings, record),
         media_type="text/csv",
         headers=attachment(f"sweep-{sweep_id}.csv"),
     )
@@ -85,12 +81,17 @@ def export_sweep_csv(sweep_id: Id, db: DbDep) -> Response:
     summary="Cancel a running sweep, or delete a finished one",
     responses={204: {"description": "Deleted"}} | errors(401, 404),
 )
-def delete_sweep(sweep_id: Id, db: DbDep, jobs: JobsDep) -> Response:
+def delete_sweep(
+    sweep_id: Id, db: DbDep, jobs: JobsDep, settings: SettingsDep, background: BackgroundTasks
+) -> Response:
     """Cancel a queued or running sweep (202, rows so far are dropped); delete a finished
     one with its rows (204)."""
-    return cancel_or_delete(
+    response = cancel_or_delete(
         db, jobs, "sweep", sweep_id, lambda r: SweepSummary.model_validate(sweep_summary(r))
     )
+    if response.status_code == 204:  # the file goes once the deletion is committed
+        background.add_task(remove_results, settings, sweep_id)
+    return response
 
 
 @router.websocket("/sweeps/{sweep_id}/progress")

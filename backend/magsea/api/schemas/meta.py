@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, Field
 
 
@@ -44,6 +46,20 @@ class Calibration(BaseModel):
     capture_window_range_s: tuple[float, float]
 
 
+class ComputeEngine(BaseModel):
+    """Where sweeps and optimisations run (MAGSEA_ENGINE, MAGSEA_DASK_SCHEDULER,
+    MAGSEA_DASK_WORKERS)."""
+
+    engine: Literal["local", "dask"]
+    cluster: Literal["embedded", "external"] | None = Field(
+        description="dask: embedded (a LocalCluster started by the server) or external."
+    )
+    workers: int | None = Field(
+        description="Worker processes (local: cores; dask: the cluster's, once started)."
+    )
+    scheduler: str | None = Field(description="dask, external: the scheduler's address.")
+
+
 class Meta(BaseModel):
     """What the pages read instead of keeping their own copies."""
 
@@ -53,3 +69,4 @@ class Meta(BaseModel):
     final_job_statuses: list[str]
     study: Study
     calibration: Calibration
+    compute: ComputeEngine

@@ -110,6 +110,11 @@ class SweepSummary(BaseModel):
     created_at: dt.datetime
     started_at: dt.datetime | None
     finished_at: dt.datetime | None
+    summary: dict[str, Any] | None = Field(
+        default=None,
+        description="Once done: engine (what ran it), storage (database or parquet), "
+        "n_rows, n_feasible, n_passed, n_flagged and the sweep's warnings.",
+    )
 
 
 class SweepOut(SweepSummary):
@@ -141,4 +146,5 @@ def sweep_summary(record: Any) -> dict[str, Any]:
         "created_at": record.created_at,
         "started_at": record.started_at,
         "finished_at": record.finished_at,
+        "summary": record.summary,
     }

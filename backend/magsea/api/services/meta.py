@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from magsea import __version__
-from magsea.api.schemas.meta import Calibration, Labelled, Limits, Meta, Study
+from magsea.api.schemas.meta import Calibration, ComputeEngine, Labelled, Limits, Meta, Study
 from magsea.bench.calibration import MIN_SPAN_COUNTS, STANDARD_GRAVITY_M_PER_S2
 from magsea.bench.capture import CAPTURE_MODES, WINDOW_RANGE_S
+from magsea.compute.engines import Compute
 from magsea.config import Settings
 from magsea.core.paper import PaperConfig
 from magsea.db.models import FINAL_STATUSES, JOB_STATUSES
@@ -22,8 +23,8 @@ def study_labels(low_k: float, high_k: float) -> tuple[list[Labelled], list[Labe
     return plants, controllers
 
 
-def meta(settings: Settings) -> Meta:
-    """The /api/meta document for ``settings``."""
+def meta(settings: Settings, compute: Compute) -> Meta:
+    """The /api/meta document for ``settings`` and the engine."""
     cfg = PaperConfig()
     plants, controllers = study_labels(cfg.low_k_nm_per_rad, cfg.high_k_nm_per_rad)
     return Meta(
@@ -51,4 +52,5 @@ def meta(settings: Settings) -> Meta:
             capture_modes=list(CAPTURE_MODES),
             capture_window_range_s=WINDOW_RANGE_S,
         ),
+        compute=ComputeEngine(**compute.describe()),
     )
