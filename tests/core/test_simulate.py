@@ -274,3 +274,43 @@ def test_a_too_slow_discrete_loop_is_reported_as_diverged():
     json.dumps(bad.to_dict(), allow_nan=False)
     good = simulate(plant, parse_controller("lqr:300", sample_rate_hz=20_000.0), sc)
     assert good.metrics["diverged"] is False
+
+
+def test_a_set_point_sequence_is_held_sample_by_sample():
+    """The sequence scenario (a bench experiment's set-points) on the ideal and the
+    hardware loop: a step sequence is the step scenario, delayed; a dense chirp
+    sequence is the tracking scenario."""
+    from magsea.core.excitation import Excitation
+    from magsea.core.response import sweep_phase
+
+    plant, ctrl = Plant.linear(30.0), parse_controller("lqr:30")
+    ex = Excitation("step", sample_rate_hz=10_000, duration_s=0.021, step_time_s=0.001)
+    seq = simulate(plant, ctrl, Scenario.from_excitation(ex))
+    ref = simulate(plant, ctrl, parse_scenario("step:0:1"), dt_s=seq.dt_s, record_rate_hz=1e4)
+    assert seq.series["time_s"].size == 211  # one record per set-point (and the end)
+    assert_allclose(seq.series["torque_nm"][:10], 0.0, atol=1e-12)
+    # the kernel sees the new set-point from the end of the step before the edge
+    assert_allclose(seq.series["torque_nm"][10:210], ref.series["torque_nm"][:200], atol=5e-3)
+    assert seq.scenario["kind"] == "sequence" and seq.scenario["setpoints"] == 210
+    assert seq.scenario["excitation"]["kind"] == "step"
+
+    t = np.arange(20_000) / 1e5
+    chirp = 1 + 0.5 * np.sin(sweep_phase(t, 5.0, 300.0, 0.2))
+    seq = simulate(plant, ctrl, Scenario.from_setpoints(chirp, 1e5), record_rate_hz=1e4)
+    track = Scenario("tracking", offset_nm=1, amplitude_nm=0.5, f0_hz=5, f1_hz=300,
+                     duration_s=0.2)  # fmt: skip
+    ref = simulate(plant, ctrl, track, dt_s=seq.dt_s, record_rate_hz=1e4)
+    assert_allclose(seq.series["torque_nm"], ref.series["torque_nm"], atol=0.01)
+    assert seq.metrics["rms_tracking_error_nm"] > 0
+
+
+def test_sequence_scenario_inputs_are_checked():
+    with pytest.raises(InputError) as err:
+        Scenario.from_setpoints([1.0], 1000.0)
+    assert err.value.field == "setpoints_nm"
+    with pytest.raises(InputError) as err:
+        Scenario.from_setpoints([1.0, float("nan")], 1000.0)
+    assert err.value.field == "setpoints_nm"
+    with pytest.raises(InputError) as err:
+        Scenario.from_setpoints([1.0, 2.0], 0.0)
+    assert err.value.field == "setpoint_rate_hz"

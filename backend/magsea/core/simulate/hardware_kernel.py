@@ -302,7 +302,8 @@ def _sig(t: float, sr: ScenarioRecord, growth: float = 0.0) -> tuple[float, floa
     """Reference, load velocity and acceleration at t (``growth``: see ``_signals``)."""
     return _signals(
         t, sr.kind, sr.level_nm, sr.amplitude_nm, sr.f0_hz, sr.f1_hz, sr.duration_s,
-        sr.log_sweep, sr.load_velocity_amplitude_rad_per_s, growth,
+        sr.log_sweep, sr.load_velocity_amplitude_rad_per_s, growth, sr.setpoints_nm,
+        sr.setpoint_rate_hz,
     )  # fmt: skip
 
 
@@ -423,7 +424,7 @@ def run_hardware_kernel(
     lim = hw.peak_a
     sa = _sig(0.0, sr)
     # log sweep: exp(lam t / dur) by recurrence, recomputed exactly every 1024 steps
-    log_growth = sr.kind != 0 and sr.log_sweep
+    log_growth = (sr.kind == 1 or sr.kind == 2) and sr.log_sweep
     lam_dt = math.log(sr.f1_hz / sr.f0_hz) / sr.duration_s * dt if log_growth else 0.0
     r_half = math.exp(0.5 * lam_dt)
     r_full = math.exp(lam_dt)

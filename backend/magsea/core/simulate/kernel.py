@@ -87,7 +87,7 @@ class ControlRecord(NamedTuple):
 class ScenarioRecord(NamedTuple):
     """A scenario's reference and load motion (see :class:`~.scenarios.Scenario`)."""
 
-    kind: int  # 0 step, 1 tracking, 2 transparency
+    kind: int  # 0 step, 1 tracking, 2 transparency, 3 set-point sequence
     level_nm: float  # step target or offset
     amplitude_nm: float
     f0_hz: float
@@ -95,6 +95,8 @@ class ScenarioRecord(NamedTuple):
     duration_s: float
     log_sweep: bool
     load_velocity_amplitude_rad_per_s: float
+    setpoints_nm: NDArray[np.float64]  # sequence: the set-points, held (zero-order hold)
+    setpoint_rate_hz: float  # sequence: their rate
 
 
 class StepRecord(NamedTuple):
@@ -163,13 +165,24 @@ def _signals(
     log_sweep: bool,
     vamp: float,
     growth: float,
+    seq: NDArray[np.float64],
+    seq_rate: float,
 ) -> tuple[float, float, float]:
     """Reference, load velocity and load acceleration at time t.
 
     ``growth`` is ``exp(log(f1/f0) t / dur)`` of a log sweep if the caller has it (> 0).
+    A sequence holds set-point ``i`` over ``[i, i + 1) / seq_rate`` (an instant on a
+    sample edge takes the new sample, as a board applying it on arrival does).
     """
     if kind == 0:
         return level, 0.0, 0.0
+    if kind == 3:
+        idx = math.floor(t * seq_rate + 1e-6)
+        if idx < 0:
+            idx = 0
+        elif idx >= seq.size:
+            idx = seq.size - 1
+        return seq[idx], 0.0, 0.0
     if log_sweep:
         lam = math.log(f1 / f0)
         e = growth if growth > 0.0 else math.exp(lam * t / dur)
@@ -213,6 +226,7 @@ def run_kernel(
     dur = scen.duration_s
     log_sweep = scen.log_sweep
     vamp = scen.load_velocity_amplitude_rad_per_s
+    seq, seq_rate = scen.setpoints_nm, scen.setpoint_rate_hz
     dt, n_steps, hold_every, rec_every = grid.dt, grid.n_steps, grid.hold_every, grid.rec_every
     n_over_g = n / g
     inv_im = 1.0 / im
@@ -236,9 +250,11 @@ def run_kernel(
     hold_count = 0
     rec_count = 0
     # signals at t (carried from the previous step's t + dt), t + dt/2 and t + dt
-    ref_a, v_a, acc_a = _signals(0.0, kind, level, amp, f0, f1, dur, log_sweep, vamp, 0.0)
+    ref_a, v_a, acc_a = _signals(
+        0.0, kind, level, amp, f0, f1, dur, log_sweep, vamp, 0.0, seq, seq_rate
+    )
     # log sweep: exp(lam t / dur) by recurrence, recomputed exactly every 1024 steps
-    lam_dt = math.log(f1 / f0) / dur * dt if (kind != 0 and log_sweep) else 0.0
+    lam_dt = math.log(f1 / f0) / dur * dt if (kind in (1, 2) and log_sweep) else 0.0
     r_half = math.exp(0.5 * lam_dt)
     r_full = math.exp(lam_dt)
     growth = 1.0
@@ -255,10 +271,10 @@ def run_kernel(
             g_c = growth * r_full if log_sweep else 0.0
             growth = growth * r_full
             ref_b, v_b, acc_b = _signals(
-                t + 0.5 * dt, kind, level, amp, f0, f1, dur, log_sweep, vamp, g_b
+                t + 0.5 * dt, kind, level, amp, f0, f1, dur, log_sweep, vamp, g_b, seq, seq_rate
             )
             ref_c, v_c, acc_c = _signals(
-                t + dt, kind, level, amp, f0, f1, dur, log_sweep, vamp, g_c
+                t + dt, kind, level, amp, f0, f1, dur, log_sweep, vamp, g_c, seq, seq_rate
             )
         hold_now = False
         if not continuous:

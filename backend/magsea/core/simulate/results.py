@@ -359,6 +359,14 @@ def _metrics(
         out: dict[str, Any] = dict(m.to_dict())
         out.update(common)
         return out, None
+    if scenario.kind == "sequence":  # analysed by magsea.core.frequency_response
+        err = s["torque_nm"] - s["reference_nm"]
+        out = {
+            "max_tracking_error_nm": float(np.nanmax(np.abs(err))),
+            "rms_tracking_error_nm": float(np.sqrt(np.nanmean(err**2))),
+        }
+        out.update(common)
+        return out, None
     if not estimate:
         return dict(common), None
     kw: dict[str, Any] = {

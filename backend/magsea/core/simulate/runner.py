@@ -53,7 +53,8 @@ def plan_steps(
     dt_s : float
         Integrator step in s, within 1e-9..1e-3.
     record_rate_hz : float, optional
-        Recording rate (default: every step for a step; ``10 f1`` for a sweep).
+        Recording rate (default: every step for a step; ``10 f1`` for a sweep; the
+        set-point rate for a sequence).
     max_steps, max_record : int
         Limits of integrator steps and recorded samples.
     check_step : bool
@@ -84,9 +85,12 @@ def plan_steps(
         dt = 1.0 / (controller.sample_rate_hz * hold_every)
     duration = scenario.effective_duration_s
     if record_rate_hz is None:
-        rec_every = (
-            1 if scenario.kind == "step" else max(1, int(1.0 / (10.0 * scenario.f1_hz * dt)))
-        )
+        if scenario.kind == "step":
+            rec_every = 1
+        elif scenario.kind == "sequence":  # one record per set-point sample
+            rec_every = max(1, round(1.0 / (scenario.setpoint_rate_hz * dt)))
+        else:
+            rec_every = max(1, int(1.0 / (10.0 * scenario.f1_hz * dt)))
     else:
         try:
             rate = float(record_rate_hz)

@@ -33,7 +33,8 @@ __all__ = ["ControlSetup", "KernelInputs", "choose_step", "control_setup", "kern
 ACCURACY = 0.05  # |lambda| * dt for oscillatory closed-loop poles
 REAL_POLE_ACCURACY = 0.25  # |lambda| * dt for real (non-oscillating, fast-decaying) poles
 _SCHEDULE_METHODS = {"fraction": 0, "table": 1, "exact": 2}
-_SCENARIO_KINDS = {"step": 0, "tracking": 1, "transparency": 2}
+_SCENARIO_KINDS = {"step": 0, "tracking": 1, "transparency": 2, "sequence": 3}
+_NO_SEQUENCE = np.zeros(1)
 
 
 def _uniform_inverse_spacing(bp: NDArray[np.float64]) -> float:
@@ -67,6 +68,7 @@ def plant_record(plant: Plant) -> PlantRecord:
 def scenario_record(scenario: Scenario) -> ScenarioRecord:
     """A scenario for the compiled loop."""
     level = scenario.tau1_nm if scenario.kind == "step" else scenario.offset_nm
+    seq = scenario.setpoints_nm if scenario.kind == "sequence" else None
     return ScenarioRecord(
         _SCENARIO_KINDS[scenario.kind],
         level,
@@ -74,8 +76,10 @@ def scenario_record(scenario: Scenario) -> ScenarioRecord:
         scenario.f0_hz,
         scenario.f1_hz,
         scenario.effective_duration_s,
-        scenario.sweep == "log",
+        scenario.sweep == "log" and seq is None,
         scenario.load_velocity_amplitude_rad_per_s,
+        _NO_SEQUENCE if seq is None else np.ascontiguousarray(seq, dtype=float),
+        float(scenario.setpoint_rate_hz) if seq is not None else 0.0,
     )
 
 
@@ -205,8 +209,11 @@ def choose_step(plant: Plant, controller: Controller, scenario: Scenario) -> flo
     keep = size > 0
     limit = np.where(np.abs(poles.imag) > 1e-9 * size, ACCURACY, REAL_POLE_ACCURACY)
     dt = float(np.min(limit[keep] / size[keep])) if np.any(keep) else 1e-5
-    if scenario.kind != "step":
+    if scenario.kind in ("tracking", "transparency"):
         dt = min(dt, 1.0 / (50.0 * scenario.f1_hz))
+    elif scenario.kind == "sequence":  # whole steps per set-point sample
+        period = 1.0 / scenario.setpoint_rate_hz
+        dt = period / math.ceil(period / dt - 1e-9)
     if controller.sample_rate_hz is not None:
         period = 1.0 / controller.sample_rate_hz
         dt = period / math.ceil(period / dt - 1e-9)
