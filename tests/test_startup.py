@@ -17,6 +17,7 @@ import sys
 HEAVY = (
     "control", "scipy", "numba", "numpy", "magpylib", "fastapi", "starlette", "uvicorn",
     "sqlalchemy", "alembic", "pydantic", "pydantic_settings", "plotly", "serial", "httpx",
+    "build123d", "OCP",
 )  # fmt: skip
 
 _EVERY_HELP = """

@@ -73,6 +73,10 @@ class DeviceError(MagseaError, OSError):
     """A serial device cannot be opened, read or is not allowed."""
 
 
+class MissingExtraError(MagseaError):
+    """An optional part of magsea (an extra such as ``magsea[cad]``) is not installed."""
+
+
 class JobCancelled(MagseaError):
     """A long computation (sweep, simulation) was cancelled by its caller.
 

@@ -256,12 +256,27 @@ def test_metrics_of_the_prototype(proto):
     assert_allclose(m.magnet_mass_kg, 12 * 4.32e-6 * 7500)
     assert_allclose(m.outer_diameter_m, 0.132)
     assert_allclose(m.thickness_m, 0.0395)
-    # both hubs together fill the element's envelope less the magnets and the free gaps
-    ro, h = 0.066, 0.012
-    air = 2 * 3 * 0.5 * proto.free_travel_rad * (0.06**2 - 0.03**2) * h
-    printed = math.pi * ro**2 * 0.0395 - m.magnet_volume_m3 - air
-    hubs = printed * proto.hub_density_kg_per_m3 * proto.hub_fill_fraction
-    assert_allclose(m.hub_mass_kg, hubs)
+    # the printed hubs as the CAD builds them (magsea.core.hub_geometry), by hand, in mm:
+    # pockets 0.1 per side, 0.3 running gaps, 1 mm end walls, 8 mm bore + 3 x 1.4 keyway
+    # on the motor (inner) hub, 8 mm pilot + 4 x 4.5 mm holes on the output hub
+    ro, t, h, beta = 66.0, 13.75 - 0.3, 12.0 + 0.3, proto.beta_rad
+    r_arm = math.hypot(60.1, 12.1) + 1.0  # the V magnets' far corner, plus the end wall
+    rc, r_oi, r_rim = 28.6, 28.9, r_arm + 0.3
+    plate = math.pi * ro**2 * t
+    pockets = 6 * 30.2 * 12.1 * 12.1  # no set-back: open through the contact face
+    key = 3 * (4 + 1.4) - (1.5 * math.sqrt(16 - 1.5**2) + 16 * math.asin(1.5 / 4))
+    inner = plate + h * (math.pi * rc**2 + 3 * beta / 2 * (r_arm**2 - rc**2)) - pockets
+    inner -= (math.pi * 16 + key) * (t + h)
+    outer = plate + h * (math.pi * (ro**2 - r_rim**2) + 3 * beta / 2 * (r_rim**2 - r_oi**2))
+    outer -= pockets + (4 * math.pi * 2.25**2 + math.pi * 16) * t
+    hubs = (inner + outer) * 1e-9 * proto.hub_density_kg_per_m3 * proto.hub_fill_fraction
+    assert_allclose(m.hub_mass_kg, hubs, rtol=1e-9)
+    # 2.6 % less than the envelope less the magnets and the free gaps (the clearances,
+    # the shaft interfaces, the pockets' clearance)
+    air = 2 * 3 * 0.5 * proto.free_travel_rad * (0.06**2 - 0.03**2) * 0.012
+    envelope = math.pi * 0.066**2 * 0.0395 - m.magnet_volume_m3 - air
+    ratio = m.hub_mass_kg / (envelope * proto.hub_density_kg_per_m3 * proto.hub_fill_fraction)
+    assert 0.96 < ratio < 0.99
     assert_allclose(m.element_mass_kg, m.magnet_mass_kg + hubs + proto.hardware_mass_kg)
     assert_allclose(m.dynamic_range, m.max_stiffness_nm_per_rad / m.base_stiffness_nm_per_rad)
     assert_allclose(m.torque_range_nm, element_torque(proto, proto.free_travel_rad)[0])
@@ -406,7 +421,10 @@ def test_hub_inertia_from_magnets_and_printed_body(proto):
     # reflected through the gear it is several times the rotor's 4.45e-7 kg m^2
     assert (16 / 225) ** 2 * j.motor_side_kg_m2 > 3 * 4.45e-7
     swapped = hub_inertia(proto.replace(motor_side_hub="outer"))
-    assert swapped.motor_side_kg_m2 == j.output_side_kg_m2
+    assert swapped.motor_side_kg_m2 == swapped.outer_kg_m2
+    # the shaft interfaces follow the roles (bore and key on the motor side): a small change
+    assert swapped.motor_side_kg_m2 != j.output_side_kg_m2
+    assert_allclose(swapped.motor_side_kg_m2, j.output_side_kg_m2, rtol=1e-3)
     with pytest.raises(DesignError, match="motor_side_hub"):
         proto.replace(motor_side_hub="left")
 
@@ -414,27 +432,39 @@ def test_hub_inertia_from_magnets_and_printed_body(proto):
 def test_hub_inertia_equals_the_closed_form_of_plates_core_rim_arms_and_magnets():
     """Okken (2021) prototype, physics preset (set-back 1.84 mm), by hand.
 
-    Printed (density x fill): an end plate of half the axial margin out to R2 + rim,
-    the inner hub's core r < R1 or the outer hub's rim R2 .. R2 + rim, N arm sectors of
-    angle beta from R1 to R2 minus the magnets; magnets: 2N per hub, each b x a x h with
-    its face along a wedge edge (u = R1..R2) and its width from s to s + a off the edge,
-    so integral (u^2 + v^2) dV = h (a (R2^3 - R1^3)/3 + b ((s + a)^3 - s^3)/3).
+    Printed (density x fill), the solids of magsea.core.hub_geometry: an end plate out to
+    R2 + rim, the inner hub's core r < Rc and arms out to R_arm, or the outer hub's rim
+    R_rim .. R2 + rim and arms from R_oi, less the pockets (each magnet plus the
+    clearance c, u = R1 - c .. R2 + c along its wedge edge, v = s - c .. s + a + c off it,
+    H + c deep) and the shaft interface; magnets: 2N per hub, each b x a x h with its
+    face along a wedge edge (u = R1..R2) and its width from s to s + a off the edge, so
+    integral (u^2 + v^2) dV = h (a (R2^3 - R1^3)/3 + b ((s + a)^3 - s^3)/3).
     """
     from magsea.core.element import hub_inertia
 
     d = get_preset("okken2021-prototype-physics")
     r1, r2, h, n, a = 0.03, 0.06, 0.012, 3, 0.012
     s, b, ro = d.face_setback_m, r2 - r1, r2 + d.rim_width_m
+    c, g, w = 1e-4, 3e-4, 1e-3
     rho = d.hub_density_kg_per_m3 * d.hub_fill_fraction
-    plate = 0.5 * math.pi * rho * (d.axial_margin_m / 2) * ro**4
-    core = 0.5 * math.pi * rho * h * r1**4
-    rim = 0.5 * math.pi * rho * h * (ro**4 - r2**4)
-    sectors = rho * h * n * d.beta_rad / 4 * (r2**4 - r1**4)
+    tp, tl = d.axial_margin_m / 2 - g, h + g
+    r_arm = math.hypot(r2 + c, s + a + c) + w
+    rc, r_oi, r_rim = r1 - c - w - g, r1 - c - w, r_arm + g
+    plate = 0.5 * math.pi * tp * ro**4
+    core = 0.5 * math.pi * tl * rc**4 + tl * n * d.beta_rad / 4 * (r_arm**4 - rc**4)
+    rim = 0.5 * math.pi * tl * (ro**4 - r_rim**4) + tl * n * d.beta_rad / 4 * (r_rim**4 - r_oi**4)
+    u1, u2, v1, v2 = r1 - c, r2 + c, s - c, s + a + c
+    pocket = (h + c) * ((u2**3 - u1**3) / 3 * (v2 - v1) + (v2**3 - v1**3) / 3 * (u2 - u1))
+    bore = 0.5 * math.pi * 0.004**4 * (tp + tl)  # the keyway: 2.5e-12 m^5 more, left out
+    flange = (
+        4 * math.pi * 0.00225**2 * (0.00225**2 / 2 + 0.012**2) + 0.5 * math.pi * 0.004**4
+    ) * tp
     magnets = 2 * n * h * (a * (r2**3 - r1**3) / 3 + b * ((s + a) ** 3 - s**3) / 3)
-    body = (d.magnet_density_kg_per_m3 - rho) * magnets + plate + sectors
     j = hub_inertia(d)
-    assert_allclose(j.inner_kg_m2, body + core, rtol=1e-9)
-    assert_allclose(j.outer_kg_m2, body + rim, rtol=1e-9)
+    inner = d.magnet_density_kg_per_m3 * magnets + rho * (plate + core - 2 * n * pocket - bore)
+    outer = d.magnet_density_kg_per_m3 * magnets + rho * (plate + rim - 2 * n * pocket - flange)
+    assert_allclose(j.inner_kg_m2, inner, rtol=3e-6)  # the keyway is 1.9e-6 of it
+    assert_allclose(j.outer_kg_m2, outer, rtol=1e-9)
     # the magnets are two thirds of it; reflected through 16/225 about 7x the rotor's
     assert 0.6 < (d.magnet_density_kg_per_m3 * magnets) / j.inner_kg_m2 < 0.7
     assert 7.0 < (16 / 225) ** 2 * j.inner_kg_m2 / 4.45e-7 < 7.6

@@ -942,7 +942,8 @@ class ElementMetrics:
 
     Densities per magnet volume follow SPEC §3; ``element_*_density`` divide by the
     disc volume ``pi R2^2 h A`` as Okken (2021) Table I does. The element mass is the
-    magnets, the printed hubs (:func:`hub_volumes_m3` times density and fill fraction)
+    magnets, the printed hubs (the solids of :mod:`magsea.core.hub_geometry` times
+    density and fill fraction)
     and the hardware mass.
     """
 
@@ -1001,65 +1002,27 @@ def magnet_volume_m3(design: ElementDesign) -> float:
     return float(design.magnet_count * one)
 
 
-def hub_volumes_m3(
-    *,
-    n_arms: Any,
-    beta_rad: Any,
-    inner_radius_m: Any,
-    outer_radius_m: Any,
-    layer_height_m: Any,
-    rim_width_m: Any,
-    axial_margin_m: Any,
-    magnet_volume_per_hub_m3: Any,
-) -> tuple[Any, Any]:
-    """Volume of the printed inner and outer hub (broadcasting), m^3.
-
-    The hub model: each hub has an end plate of half the axial margin over the whole
-    disc (radius ``R2 + rim``); in the magnet layer (height ``h A``) the inner hub has
-    its core (``r < R1``) and ``N`` arms of angle ``beta`` between R1 and R2 less its
-    magnets, the outer hub its rim (``R2 .. R2 + rim``) and its ``N`` arms less its
-    magnets. Bores, witness holes and fillets are not modelled. The solid volume
-    times the material density and the fill fraction is the hub's mass.
-
-    Examples
-    --------
-    >>> vi, vo = hub_volumes_m3(n_arms=3, beta_rad=math.radians(50), inner_radius_m=0.03,
-    ...     outer_radius_m=0.06, layer_height_m=0.012, rim_width_m=0.006,
-    ...     axial_margin_m=0.0275, magnet_volume_per_hub_m3=6 * 0.012 * 0.03 * 0.012)
-    >>> round(float(vi) * 1e6, 1), round(float(vo) * 1e6, 1)
-    (238.6, 233.2)
-    """
-    ro = outer_radius_m + rim_width_m
-    plate = np.pi * ro**2 * 0.5 * axial_margin_m
-    arms = n_arms * 0.5 * beta_rad * (outer_radius_m**2 - inner_radius_m**2) * layer_height_m
-    arms = arms - magnet_volume_per_hub_m3
-    inner = plate + np.pi * inner_radius_m**2 * layer_height_m + arms
-    outer = plate + np.pi * (ro**2 - outer_radius_m**2) * layer_height_m + arms
-    return inner, outer
-
-
 def hub_mass_kg(design: ElementDesign) -> float:
-    """Mass of both printed hubs, kg (:func:`hub_volumes_m3`, density, fill fraction).
+    """Mass of both printed hubs, kg: their solid volume times density and fill fraction.
+
+    The solids are those the CAD export builds (:mod:`magsea.core.hub_geometry`, default
+    clearances and shaft interfaces); ``hub_fill_fraction`` is the print's infill.
 
     Examples
     --------
     >>> from magsea.core.presets import get_preset
     >>> round(hub_mass_kg(get_preset("okken2021-prototype")), 3)
-    0.226
+    0.221
     """
     inner, outer = _hub_volumes(design)
     return float((inner + outer) * design.hub_density_kg_per_m3 * design.hub_fill_fraction)
 
 
 def _hub_volumes(design: ElementDesign) -> tuple[float, float]:
-    v_inner, v_outer = hub_volumes_m3(
-        n_arms=design.n_arms, beta_rad=design.beta_rad, inner_radius_m=design.inner_radius_m,
-        outer_radius_m=design.outer_radius_m,
-        layer_height_m=design.magnet_height_m * design.thickness_scale,
-        rim_width_m=design.rim_width_m, axial_margin_m=design.axial_margin_m,
-        magnet_volume_per_hub_m3=0.5 * magnet_volume_m3(design),
-    )  # fmt: skip
-    return float(v_inner), float(v_outer)
+    from magsea.core.hub_geometry import hub_bodies  # it imports nothing of this module
+
+    bodies = hub_bodies(design)
+    return bodies["inner"].volume_m3, bodies["outer"].volume_m3
 
 
 @dataclass(frozen=True)
@@ -1094,8 +1057,9 @@ def hub_inertia(design: ElementDesign) -> HubInertia:
 
     Magnets: every magnet of :func:`magsea.core.layout.element_layout` at rest, its own
     inertia plus the parallel-axis term, times the magnet density. Printed body: the
-    parts of :func:`hub_volumes_m3` (plate, core or rim, arms less the magnets' share)
-    as uniform annuli and sectors, times the hub density and fill fraction. Okken (2021)
+    solid of :func:`magsea.core.hub_geometry.hub_bodies` (plate, core or rim, arms, less
+    the pockets and the shaft interface), times the hub density and fill fraction
+    (the fill taken as uniform). Okken (2021)
     does not say which hub the motor drives; ``design.motor_side_hub`` chooses
     (default ``"inner"``, the hub on the central bearing).
 
@@ -1106,26 +1070,17 @@ def hub_inertia(design: ElementDesign) -> HubInertia:
     >>> bool(0 < j.motor_side_kg_m2 < 1e-3), j.motor_side_hub
     (True, 'inner')
     """
+    from magsea.core.hub_geometry import hub_bodies
     from magsea.core.layout import element_layout  # layout imports nothing of this module
 
     layout = element_layout(design, 0.0)
+    bodies = hub_bodies(design)
     rho_m = design.magnet_density_kg_per_m3
     rho_p = design.hub_density_kg_per_m3 * design.hub_fill_fraction
-    r1, r2 = design.inner_radius_m, design.outer_radius_m
-    ro = r2 + design.rim_width_m
-    h = design.magnet_height_m * design.thickness_scale
-    plate = math.pi * ro**4 / 2.0 * 0.5 * design.axial_margin_m
-    arms = design.n_arms * design.beta_rad * (r2**4 - r1**4) / 4.0 * h
-    body = {
-        "inner": plate + math.pi * r1**4 / 2.0 * h + arms,
-        "outer": plate + math.pi * (ro**4 - r2**4) / 2.0 * h + arms,
-    }
     total: dict[str, float] = {}
     for hub in ("inner", "outer"):
-        magnets = 0.0
-        for pose in layout.hub(hub):
-            magnets += pose.axial_second_moment_m5
-        total[hub] = rho_m * magnets + rho_p * (body[hub] - magnets)
+        magnets = sum(pose.axial_second_moment_m5 for pose in layout.hub(hub))
+        total[hub] = rho_m * magnets + rho_p * bodies[hub].second_moment_m5
     motor = design.motor_side_hub
     other = "outer" if motor == "inner" else "inner"
     return HubInertia(

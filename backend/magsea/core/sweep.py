@@ -80,10 +80,10 @@ from magsea.core.element import (
     _moments_cached,
     _one_magnet_volume,
     _pair_torque,
-    hub_volumes_m3,
 )
 from magsea.core.encoding import plain
 from magsea.core.grades import get_grade
+from magsea.core.hub_geometry import printed_hub_volumes_m3
 from magsea.core.magnets import GRADE_REMANENCE_T, ForceCurve, box_pair_force_curve
 from magsea.core.requirements import THESIS_TABLE_2_2, RequirementSet
 from magsea.errors import DesignError, InputError, JobCancelled, input_error
@@ -982,10 +982,11 @@ def _group_metrics(
     count = (4 if magnet_type == "box" else 2) * n
     volume = count * one
     mass = volume * base.magnet_density_kg_per_m3
-    v_inner, v_outer = hub_volumes_m3(
-        n_arms=n, beta_rad=cols["beta_rad"], inner_radius_m=r1, outer_radius_m=r2,
-        layer_height_m=h, rim_width_m=base.rim_width_m, axial_margin_m=base.axial_margin_m,
-        magnet_volume_per_hub_m3=0.5 * volume,
+    v_inner, v_outer = printed_hub_volumes_m3(
+        magnet_type=magnet_type, n_arms=n, beta_rad=cols["beta_rad"], inner_radius_m=r1,
+        outer_radius_m=r2, magnet_width_m=cols["magnet_width_m"], layer_height_m=h,
+        face_setback_m=base.face_setback_m, rim_width_m=base.rim_width_m,
+        axial_margin_m=base.axial_margin_m, motor_side_hub=base.motor_side_hub,
     )  # fmt: skip
     hubs = (v_inner + v_outer) * base.hub_density_kg_per_m3 * base.hub_fill_fraction
     disc = np.pi * r2**2 * h

@@ -1,0 +1,214 @@
+"""CAD export of the two hubs: the solids against the element model, numerically.
+
+One model per design is built for the module (CAD booleans take a second or two).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from tests.conftest import require_optional
+
+from magsea.core.element import element_metrics, hub_inertia
+from magsea.core.hub_geometry import HubGeometry, check_fits
+from magsea.core.layout import element_layout
+from magsea.core.presets import DEFAULT_PRESET, get_preset
+from magsea.errors import DesignError, InputError, MissingExtraError
+
+
+@pytest.fixture(scope="module")
+def bd():
+    return require_optional("build123d", "MAGSEA_REQUIRE_CAD", module="build123d")
+
+
+@pytest.fixture(scope="module")
+def cad(bd):
+    from magsea.export import cad
+
+    return cad
+
+
+@pytest.fixture(scope="module")
+def proto(cad, tmp_path_factory):
+    """The default (physics) prototype: model, files and checks."""
+    model = cad.build_model(get_preset(DEFAULT_PRESET))
+    out = tmp_path_factory.mktemp("proto")
+    files = cad.write_files(model, out)
+    return model, out, files, cad.run_checks(model, out)
+
+
+@pytest.fixture(scope="module")
+def arc(cad, tmp_path_factory):
+    """An arc design with the interfaces swapped (flange on the motor hub, on the outer hub)."""
+    design = get_preset(DEFAULT_PRESET).replace(magnet_type="arc", n_arms=4,
+                                                motor_side_hub="outer")  # fmt: skip
+    geometry = HubGeometry(motor_interface="flange", output_interface="bore_key")
+    model = cad.build_model(design, geometry)
+    out = tmp_path_factory.mktemp("arc")
+    cad.write_files(model, out)
+    return model, out, cad.run_checks(model, out)
+
+
+def test_every_check_passes_for_the_prototype(proto):
+    _, out, files, report = proto
+    names = [c.name for c in report.checks]
+    assert report.passed, [c.to_dict() for c in report.checks if not c.passed]
+    for expected in ("solids hub_motor", "volume hub_output", "pockets hub_motor (STEP)",
+                     "magnets in pockets", "contact at +0 deg", "contact at +10 deg",
+                     "contact at -10 deg"):  # fmt: skip
+        assert expected in names
+    assert sorted(f.name for f in files) == sorted(
+        ["hub_motor.step", "hub_motor.stl", "hub_output.step", "hub_output.stl", "profile.dxf"]
+    )
+    for f in files:
+        assert (out / f.name).stat().st_size > 1000
+
+
+def test_volumes_and_masses_agree_with_the_element_metrics(proto):
+    model, _, files, report = proto
+    design = model.design
+    metrics = element_metrics(design)
+    cad_hubs = sum(f.mass_kg for f in files if f.kind == "step")
+    assert_allclose(cad_hubs, metrics.hub_mass_kg, rtol=0.01)
+    assert_allclose(cad_hubs, metrics.hub_mass_kg, rtol=1e-9)  # the same geometry
+    assert_allclose(report.parts["magnets"]["mass_kg"], metrics.magnet_mass_kg, rtol=1e-12)
+    # the solids' own polar moments (OpenCascade) are what hub_inertia integrates
+    from OCP.BRepGProp import BRepGProp
+    from OCP.gp import gp_Ax1, gp_Dir, gp_Pnt
+    from OCP.GProp import GProp_GProps
+
+    rho = design.hub_density_kg_per_m3 * design.hub_fill_fraction
+    magnets = {"inner": 0.0, "outer": 0.0}
+    for pose in element_layout(design).magnets:
+        magnets[pose.hub] += pose.axial_second_moment_m5 * design.magnet_density_kg_per_m3
+    j = hub_inertia(design)
+    for hub, expected in (("inner", j.inner_kg_m2), ("outer", j.outer_kg_m2)):
+        props = GProp_GProps()
+        BRepGProp.VolumeProperties_s(model.solids[hub].wrapped, props)
+        moment = props.MomentOfInertia(gp_Ax1(gp_Pnt(0, 0, 0), gp_Dir(0, 0, 1))) * 1e-15
+        assert_allclose(rho * moment + magnets[hub], expected, rtol=1e-6)
+
+
+def test_the_printed_stl_is_closed_and_holds_the_solid_volume(proto, cad):
+    model, out, _, _ = proto
+    for role in ("motor", "output"):
+        closed, triangles, mesh_mm3 = cad.stl_watertight(out / f"hub_{role}.stl")
+        assert closed and triangles > 500
+        assert_allclose(mesh_mm3, model.solids[model.hub_of(role)].volume, rtol=2e-3)
+
+
+def test_pockets_read_back_from_step_sit_at_the_magnets(proto, cad, bd):
+    model, out, _, report = proto
+    design, geo = model.design, model.geometry
+    pockets = [c for c in report.checks if c.name.startswith("pockets")]
+    assert len(pockets) == 2 and all(c.passed and c.value < 1e-9 for c in pockets)
+    # independently: a point just inside each pocket, on the magnet's centre, is empty;
+    # one just behind the set-back wall (between pocket and contact face) is printed
+    step = {role: bd.import_step(str(out / f"hub_{role}.step")) for role in ("motor", "output")}
+    s, c = design.face_setback_m, geo.pocket_clearance_m
+    for pose in element_layout(design).magnets:
+        role = "motor" if pose.hub == design.motor_side_hub else "output"
+        solid = step[role].solids()[0]
+        centre = pose.centre_m * 1e3
+        assert not solid.is_inside(bd.Vector(*centre))
+        towards_face = pose.edge * np.array([math.cos(pose.angle_rad), math.sin(pose.angle_rad), 0])
+        wall = centre + towards_face * (0.5 * pose.dimension_m[0] + c + 0.5 * (s - c)) * 1e3
+        assert solid.is_inside(bd.Vector(*wall))
+
+
+def test_the_pocket_check_fails_when_the_magnets_are_elsewhere(proto, cad, tmp_path):
+    model, out, _, _ = proto
+    moved = get_preset(DEFAULT_PRESET).replace(face_setback_m=0.001)
+    other = cad.CadModel(
+        design=model.design, geometry=model.geometry, bodies=model.bodies,
+        solids=model.solids, profiles=model.profiles, plates=model.plates,
+        magnets=[(pose, None) for pose in element_layout(moved).magnets],
+    )  # fmt: skip
+    checks = cad.check_pockets(other, out)
+    assert not any(c.passed for c in checks)
+
+
+def test_hubs_touch_exactly_at_the_free_travel_and_overlap_beyond(proto, bd):
+    model, _, _, report = proto
+    contact = {c.name: c for c in report.checks if c.name.startswith("contact")}
+    assert all(c.passed for c in contact.values())
+    alpha = math.degrees(model.design.free_travel_rad)
+    inner, outer = model.solids["inner"], model.solids["outer"]
+    assert inner.rotate(bd.Axis.Z, alpha).distance_to(outer) < 1e-6
+    # half a degree further the arms overlap: the check could fail
+    common = inner.rotate(bd.Axis.Z, alpha + 0.5) & outer
+    assert common.volume > 100.0  # mm^3
+    # half a degree short they are apart by the arc of the outer arms' inner end
+    gap = inner.rotate(bd.Axis.Z, alpha - 0.5).distance_to(outer)
+    roi = check_fits(model.design, model.geometry)["outer_arm_inner"] * 1e3
+    assert_allclose(gap, min(0.3, roi * math.sin(math.radians(0.5))), rtol=1e-6)
+
+
+def test_an_arc_design_passes_every_check(arc):
+    model, _, report = arc
+    assert report.passed, [c.to_dict() for c in report.checks if not c.passed]
+    assert model.hub_of("motor") == "outer" and len(model.magnets) == 8
+    assert model.bodies["outer"].interface == "flange"
+
+
+def test_profile_dxf_has_the_sections_of_both_hubs_and_the_magnets(proto):
+    ezdxf = pytest.importorskip("ezdxf")  # build123d depends on it
+    _, out, _, _ = proto
+    doc = ezdxf.readfile(out / "profile.dxf")
+    layers = {e.dxf.layer for e in doc.modelspace()}
+    assert {"hub_motor", "hub_output", "hub_motor_plate", "hub_output_plate", "magnets"} <= layers
+    lines = [e for e in doc.modelspace() if e.dxf.layer == "magnets"]
+    assert len(lines) == 4 * 12  # a rectangle per box magnet
+    # the output plate has its 4 flange holes and the pilot as circles
+    circles = [e for e in doc.modelspace() if e.dxf.layer == "hub_output_plate"
+               and e.dxftype() == "CIRCLE"]  # fmt: skip
+    assert sorted(round(e.dxf.radius, 3) for e in circles) == [2.25] * 4 + [4.0, 66.0]
+
+
+def test_a_design_whose_rim_cannot_hold_the_inner_arms_is_refused():
+    design = get_preset(DEFAULT_PRESET).replace(rim_width_m=0.003)
+    with pytest.raises(DesignError, match="rim_width_m") as exc:
+        check_fits(design, HubGeometry())
+    assert exc.value.field == "rim_width_m"
+    with pytest.raises(InputError, match="bore_diameter_m"):
+        check_fits(get_preset(DEFAULT_PRESET), HubGeometry(bore_diameter_m=0.06))
+    with pytest.raises(InputError, match="flange_hole_count"):
+        HubGeometry(flange_hole_count=1)
+
+
+def test_missing_extra_names_it(monkeypatch):
+    from magsea.export import cad
+
+    monkeypatch.setitem(sys.modules, "build123d", None)  # as if not installed
+    with pytest.raises(MissingExtraError, match=r"magsea\[cad\]"):
+        cad.build_model(get_preset(DEFAULT_PRESET))
+
+
+def test_cli_writes_the_files_and_prints_volumes_masses_and_checks(bd, tmp_path, capsys):
+    from magsea.cli import main
+
+    rc = main(["cad", "--preset", "okken2021-prototype", "--out", str(tmp_path),
+               "--geometry", "pocket_clearance_mm=0.15"])  # fmt: skip
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    for name in ("hub_motor.step", "hub_output.step", "hub_motor.stl", "hub_output.stl",
+                 "profile.dxf", "checks.json"):  # fmt: skip
+        assert (tmp_path / name).exists()
+        assert f"wrote {tmp_path / name}" in out
+    assert "hub_motor: volume " in out and " g (1200 kg/m^3 x fill 0.4)" in out
+    assert out.count("check PASS") == 10 and "FAIL" not in out
+    # a wider clearance is a larger pocket: less printed volume than the default
+    default = element_metrics(get_preset("okken2021-prototype"))
+    line = next(x for x in out.splitlines() if "hub_motor.step" in x)
+    motor_g = float(line.split("mass ")[1].split(" g")[0])
+    output_g = float(next(x for x in out.splitlines() if "hub_output.step" in x)
+                     .split("mass ")[1].split(" g")[0])  # fmt: skip
+    assert motor_g + output_g < default.hub_mass_kg * 1e3
+    assert_allclose(motor_g + output_g, default.hub_mass_kg * 1e3, rtol=0.01)
+    rc = main(["cad", "--out", str(tmp_path), "--geometry", "bore_diameter_mm=80"])
+    assert rc == 2
+    assert "bore_diameter_m" in capsys.readouterr().err
