@@ -62,7 +62,10 @@ def test_the_motor_hub_is_the_one_the_design_names(proto) -> None:
     outer = build_bom(proto.replace(motor_side_hub="outer"))
     assert "inner hub" in inner.row("hub_motor").description
     assert "outer hub" in outer.row("hub_motor").description
-    assert outer.row("hub_motor").volume_each_m3 == inner.row("hub_output").volume_each_m3
+    # the same outer hub, but the shaft interfaces follow the roles (magsea.core.hub_geometry:
+    # bore and key on the motor side, flange holes on the output side)
+    assert_allclose(outer.row("hub_motor").volume_each_m3, inner.row("hub_output").volume_each_m3,
+                    rtol=1e-2)  # fmt: skip
     assert outer.row("hub_motor").volume_each_m3 != inner.row("hub_motor").volume_each_m3
 
 

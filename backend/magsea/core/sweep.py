@@ -985,7 +985,7 @@ def _group_metrics(
     v_inner, v_outer = printed_hub_volumes_m3(
         magnet_type=magnet_type, n_arms=n, beta_rad=cols["beta_rad"], inner_radius_m=r1,
         outer_radius_m=r2, magnet_width_m=cols["magnet_width_m"], layer_height_m=h,
-        face_setback_m=base.face_setback_m, rim_width_m=base.rim_width_m,
+        face_setback_m=setback, rim_width_m=base.rim_width_m,
         axial_margin_m=base.axial_margin_m, motor_side_hub=base.motor_side_hub,
     )  # fmt: skip
     hubs = (v_inner + v_outer) * base.hub_density_kg_per_m3 * base.hub_fill_fraction
