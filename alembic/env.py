@@ -18,7 +18,7 @@ from magsea.db.session import make_engine
 
 # Model modules whose tables belong to the schema; optional ones may be absent.
 MODEL_MODULES = ("magsea.db.models",)
-OPTIONAL_MODEL_MODULES = ("magsea.db.bench_models",)
+OPTIONAL_MODEL_MODULES = ("magsea.db.bench_models", "magsea.db.dynamic_models")
 
 for _name in MODEL_MODULES:
     importlib.import_module(_name)

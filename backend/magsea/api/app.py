@@ -34,6 +34,7 @@ from magsea.api.routes import (
     control,
     controllers,
     designs,
+    dynamic,
     element,
     health,
     magnets,
@@ -48,6 +49,7 @@ from magsea.api.routes import (
 from magsea.api.schemas.common import errors
 from magsea.api.security import OriginGuard
 from magsea.api.services import bench as bench_service
+from magsea.api.services import dynamic as dynamic_service
 from magsea.api.services.compute import compute_config
 from magsea.compute.engines import Compute
 from magsea.config import Settings
@@ -74,6 +76,7 @@ ROUTE_MODULES: tuple[ModuleType, ...] = (
     paper,
     bench,
     sessions,
+    dynamic,
 )
 
 _DESCRIPTION = """\
@@ -214,7 +217,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         jobs.start()
         try:
             # The bench acquisition starts after the database and job runner, stops before.
-            async with bench_service.lifespan(context):
+            async with bench_service.lifespan(context), dynamic_service.lifespan(context):
                 yield
         finally:
             await run_in_threadpool(jobs.shutdown)

@@ -78,7 +78,9 @@ class DynamicEmulatorConfig:
     setpoint_buffer: int = 8192
     seed: int | None = None
     wake_interval_s: float = 0.002
-    write_timeout_s: float = 0.05
+    #: How long a frame waits for room on the line before it is dropped (a board's
+    #: transmit buffer: about 18 kB at 2 kHz).
+    write_timeout_s: float = 0.25
     identity: PortIdentity = DYNAMIC_EMULATOR_IDENTITY
     #: Default board limits (current in A, deflection in rad; None: from the plant).
     current_limit_a: float | None = None

@@ -1,0 +1,108 @@
+"""/api/dynamic on the emulator: a chirp run from the API with every frame stored, its
+frames (paged JSON, CSV), the live stream, stop, and errors that name their field."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from starlette.testclient import TestClient
+from tests.conftest import wait_until
+
+from magsea.core.excitation import parse_excitation
+
+CHIRP = {"kind": "chirp", "amplitude_nm": 0.8, "offset_nm": 0.4, "duration_s": 0.5,
+         "f0_hz": 5.0, "f1_hz": 60.0}  # fmt: skip
+
+
+def wait_final(client: TestClient, run_id: int, timeout_s: float = 15.0) -> dict[str, Any]:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        run = client.get(f"/api/dynamic/runs/{run_id}").json()
+        if run["status"] != "running":
+            return run
+        time.sleep(0.05)
+    raise AssertionError(f"run {run_id} still running")
+
+
+def test_a_chirp_run_from_the_api_is_stored_with_every_frame(client: TestClient) -> None:
+    with client.websocket_connect("/api/dynamic/stream") as ws:
+        first = ws.receive_json()
+        assert first["type"] == "status" and not first["status"]["connected"]
+        r = client.post("/api/dynamic/runs", json={"mode": "torque", "excitation": CHIRP,
+                                                    "name": "chirp 5-60 Hz"})  # fmt: skip
+        assert r.status_code == 201, r.text
+        run = r.json()
+        assert run["status"] == "running" and run["board"]["rate_hz"] == 2000
+        assert run["board"]["protocol_version"] == 1 and run["board"]["emulator"]
+        frames: list[dict[str, Any]] = []
+        last_run = None
+        while last_run is None:
+            msg = ws.receive_json()
+            if msg["type"] == "frames":
+                frames += msg["frames"]
+            elif (
+                msg["type"] == "status" and (msg["status"]["last_run"] or {}).get("id") == run["id"]
+            ):
+                last_run = msg["status"]["last_run"]
+    assert last_run["status"] == "done"
+    stored = [f for f in frames if f["stored"]]
+    assert 30 <= len(stored) <= 60  # decimated to about 100 per second of the 0.5 s run
+    assert all(0 <= f["sample"] < 1000 for f in stored)
+    done = wait_final(client, run["id"])
+    assert done["frames_stored"] == done["frames_received"] == 1000 and done["frames_lost"] == 0
+    assert done["excitation"]["kind"] == "chirp" and done["truth"]["reflected_inertia_kg_m2"] > 0
+    page = client.get(f"/api/dynamic/runs/{run['id']}/frames", params={"offset": 200, "limit": 300})
+    body = page.json()
+    assert body["count"] == 300 and body["next_offset"] == 500 and body["total"] == 1000
+    cols = body["columns"]
+    assert cols["sample"] == list(range(200, 500))
+    np.testing.assert_allclose(cols["time_s"], np.arange(200, 500) / 2000.0)
+    expected = parse_excitation(CHIRP, sample_rate_hz=2000).signal().setpoint_nm[200:500]
+    np.testing.assert_allclose(cols["setpoint"], expected, rtol=1e-6, atol=1e-6)
+    assert np.corrcoef(cols["torque_nm"][:200], cols["setpoint"][:200])[0, 1] > 0.9
+    csv = client.get(f"/api/dynamic/runs/{run['id']}/frames.csv")
+    assert (
+        csv.headers["content-disposition"] == f'attachment; filename="dynamic-run-{run["id"]}.csv"'
+    )
+    lines = csv.text.strip().splitlines()
+    assert (
+        lines[0].startswith("sample,time_s,setpoint,torque_nm,deflection_rad")
+        and len(lines) == 1001
+    )
+    listed = client.get("/api/dynamic/runs").json()
+    assert listed[0]["id"] == run["id"]
+    assert client.post("/api/dynamic/disconnect").json()["connected"] is False
+
+
+def test_stop_ends_a_run(client: TestClient) -> None:
+    r = client.post("/api/dynamic/runs", json={"mode": "current", "setpoints": [0.3] * 20000})
+    assert r.status_code == 201, r.text
+    run_id = r.json()["id"]
+    assert wait_until(lambda: client.get("/api/dynamic/status").json()["run"]["stored"] > 50, 5.0)
+    stopped = client.post("/api/dynamic/stop").json()
+    assert stopped["run_id"] == run_id
+    run = client.get(f"/api/dynamic/runs/{run_id}").json()
+    assert run["status"] == "stopped" and 50 < run["frames_stored"] < 20000
+    assert client.post("/api/dynamic/stop").json()["run_id"] is None
+    assert client.delete(f"/api/dynamic/runs/{run_id}").status_code == 204
+    assert client.get(f"/api/dynamic/runs/{run_id}").status_code == 404
+
+
+def test_bad_runs_name_their_field(client: TestClient, check_error: Callable[..., dict]) -> None:
+    over = client.post("/api/dynamic/runs", json={"mode": "torque", "setpoints": [0.0, 40.0]})
+    err = check_error(over, 422, field="setpoints")
+    assert "11.074 Nm" in err["message"] and "40" in err["message"]
+    nyquist = client.post("/api/dynamic/runs", json={"excitation": {**CHIRP, "f1_hz": 1500.0}})
+    assert "Nyquist" in check_error(nyquist, 422, field="f1_hz")["message"]
+    both = client.post("/api/dynamic/runs", json={"excitation": CHIRP, "setpoints": [0.0]})
+    check_error(both, 422)
+    limits = client.post(
+        "/api/dynamic/runs", json={"setpoints": [0.0], "limits": {"deflection_rad": 1.0}}
+    )
+    assert "free travel" in check_error(limits, 422, field="limits.deflection_rad")["message"]
+    check_error(client.get("/api/dynamic/runs/999"), 404, field="run_id")
+    check_error(client.post("/api/dynamic/connect", json={"port": "/etc/passwd"}), 422)
+    client.post("/api/dynamic/disconnect")
