@@ -88,6 +88,11 @@ class Recording:
         self.shared.append((value, handle))
         return handle
 
+    def share_many(self, values: Any) -> Any:
+        handles = self.inner.share_many(values)
+        self.shared.extend(zip(values, handles, strict=True))
+        return handles
+
     def submit(self, fn: Any, /, *args: Any) -> Any:
         self.submitted.append((fn, args))
         if self.wrap is not None:
@@ -161,6 +166,33 @@ def test_a_worker_killed_mid_sweep_loses_and_duplicates_no_row(dask_engine, tmp_
     while len(executor.client.nthreads()) < 2 and time.monotonic() < deadline:
         time.sleep(0.1)
     assert len(executor.client.nthreads()) == 2
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("dask")
+def test_an_optimisation_on_two_workers_finds_the_local_front(dask_engine):
+    from magsea.core.optimize import Objective, OptimizeSpec, _evaluate_rows, optimize
+
+    spec = OptimizeSpec(
+        base=BASE, budget=60, population=20, seed=3, check_3d=0,
+        objectives=(Objective.parse("min:element_mass_kg"), Objective.parse("max:torque_range_nm")),
+    )  # fmt: skip
+    here = optimize(spec).to_dict()
+    recording = Recording(dask_engine.executor())
+    there = optimize(spec, executor=recording, chunk_size=5).to_dict()
+    for key in ("front", "closest", "best", "history"):  # the same search, design by design
+        assert json.dumps(there[key]) == json.dumps(here[key]), key
+    assert there["front"] or there["closest"]
+    assert there["evaluations"] == here["evaluations"] == 60
+    # the curves: computed on the workers, once per size, each scattered once; the chunks
+    # carry the scattered futures
+    sizes = [args[0] for fn, args in recording.submitted if fn is _physics_curve]
+    assert len(sizes) == len(set(sizes)) == there["curves_computed"] == here["curves_computed"]
+    assert [type(h).__name__ for _, h in recording.shared] == ["Future"] * len(sizes)
+    chunks = [args for fn, args in recording.submitted if fn is _evaluate_rows]
+    assert len(chunks) >= 60 // 5
+    handles = {id(h) for _, h in recording.shared}
+    assert all(id(v) in handles for args in chunks for v in (args[2] or {}).values())
 
 
 def _slow_chunk(fn: Any, *args: Any) -> Any:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+
 from magsea.errors import input_error
 
 
@@ -37,3 +39,21 @@ def number(name: str, text: str) -> float:
         return float(text)
     except ValueError:
         raise input_error(name, "be a number", text) from None
+
+
+def add_engine_arguments(p: argparse.ArgumentParser) -> None:
+    """``--engine``, ``--workers`` and ``--scheduler`` (magsea.compute.engines)."""
+    p.add_argument(
+        "--engine", choices=("local", "dask"),
+        help="where the designs are evaluated: local (this machine, the default) or dask "
+        "(a Dask cluster: embedded, or --scheduler / MAGSEA_DASK_SCHEDULER)",
+    )  # fmt: skip
+    p.add_argument(
+        "--workers", type=int, metavar="N",
+        help="dask: worker processes of the embedded cluster (default: one per core)",
+    )  # fmt: skip
+    p.add_argument(
+        "--scheduler", metavar="ADDRESS",
+        help="dask: an existing cluster's scheduler, e.g. tcp://host:8786 (implies --engine "
+        "dask; default MAGSEA_DASK_SCHEDULER with --engine dask)",
+    )  # fmt: skip

@@ -14,7 +14,7 @@ import os
 import sys
 from typing import TYPE_CHECKING, Any
 
-from magsea.cli.args import name_value_pairs, number
+from magsea.cli.args import add_engine_arguments, name_value_pairs, number
 from magsea.core.presets import DEFAULT_PRESET, PRESETS
 from magsea.errors import InputError, input_error
 
@@ -95,24 +95,6 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--out", metavar="FILE", help="CSV file (default: standard output)")
     add_engine_arguments(p)
     p.set_defaults(func=cmd_sweep)
-
-
-def add_engine_arguments(p: argparse.ArgumentParser) -> None:
-    """``--engine``, ``--workers`` and ``--scheduler`` (magsea.compute.engines)."""
-    p.add_argument(
-        "--engine", choices=("local", "dask"),
-        help="where the designs are evaluated: local (this machine's processes, the default) "
-        "or dask (a Dask cluster: embedded, or --scheduler / MAGSEA_DASK_SCHEDULER)",
-    )  # fmt: skip
-    p.add_argument(
-        "--workers", type=int, metavar="N",
-        help="dask: worker processes of the embedded cluster (default: one per core)",
-    )  # fmt: skip
-    p.add_argument(
-        "--scheduler", metavar="ADDRESS",
-        help="dask: an existing cluster's scheduler, e.g. tcp://host:8786 (implies --engine "
-        "dask; default MAGSEA_DASK_SCHEDULER with --engine dask)",
-    )  # fmt: skip
 
 
 def _overrides(pairs: list[str]) -> dict[str, Any]:

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from typing import Any
 
-from magsea.cli.args import name_value_pairs, number
+from magsea.cli.args import add_engine_arguments, name_value_pairs, number
 from magsea.core.presets import DEFAULT_PRESET, PRESETS
 from magsea.core.requirements import REQUIREMENT_SETS
 from magsea.errors import InputError, input_error
@@ -51,6 +52,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--check-3d", type=int, default=3, metavar="N",
                    help="front designs checked with the 3-D model (default 3)")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_engine_arguments(p)
     p.set_defaults(func=cmd_optimize)
 
 
@@ -90,6 +92,7 @@ def _progress(fraction: float) -> None:
 
 def cmd_optimize(args: argparse.Namespace) -> int:
     """Run an optimisation and print its front (a table, or JSON with ``--json``)."""
+    from magsea.compute.engines import engine_config, open_executor
     from magsea.core.optimize import optimize, optimize_from_dict
     from magsea.core.presets import get_preset
 
@@ -109,7 +112,13 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         data["grades"] = [g.strip() for g in args.grades.split(",")]
     spec = optimize_from_dict(get_preset(args.preset), data)
     progress = _progress if sys.stderr.isatty() and not args.json else None
-    result = optimize(spec, progress=progress)
+    engine = engine_config(args.engine, workers=args.workers, scheduler=args.scheduler)
+    with open_executor(engine) as executor:
+        if executor is None:
+            result = optimize(spec, progress=progress)
+        else:  # a generation in chunks enough to keep every worker busy
+            chunk = max(1, math.ceil(spec.population / getattr(executor, "window", 2)))
+            result = optimize(spec, progress=progress, executor=executor, chunk_size=chunk)
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
     if args.json:

@@ -25,7 +25,7 @@ import logging
 import os
 import re
 import threading
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -189,6 +189,12 @@ class DaskExecutor:
         """Scatter ``value`` to every worker (a copy each, so losing a worker loses none)."""
         [future] = self._client.scatter([value], broadcast=True, hash=False)
         return future
+
+    def share_many(self, values: Sequence[Any]) -> list[Any]:
+        """:meth:`share` of each value, in one scatter."""
+        if not values:
+            return []
+        return list(self._client.scatter(list(values), broadcast=True, hash=False))
 
     @property
     def window(self) -> int:

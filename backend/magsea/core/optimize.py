@@ -74,9 +74,11 @@ from magsea.core.sweep import (
     Executor,
     ForceModel,
     InlineExecutor,
+    SharingExecutor,
     SizeKey,
     _base_remanence,
     _cancel_check,
+    _curves_of,
     _model_width,
     _physics_curve,
     _reference_size,
@@ -575,6 +577,8 @@ class _Evaluator:
         self.cancelled = cancelled
         self.progress = progress
         self.curves: dict[SizeKey, ForceCurve] = {}
+        #: the executor's handles of the curves it holds (SharingExecutor.share)
+        self.shared: dict[SizeKey, Any] = {}
         self.evaluations = 0
         self.first_passing: int | None = None
         r = spec.ranges
@@ -595,10 +599,24 @@ class _Evaluator:
         if self.spec.force_model != "physics":
             return
         keys = _size_keys(cols)
-        for j in np.flatnonzero(feasible):
-            if keys[j] not in self.curves:
-                self.check_cancel()
-                self.curves[keys[j]] = _physics_curve(keys[j], self.reach_m)
+        if isinstance(self.executor, InlineExecutor):
+            for j in np.flatnonzero(feasible):
+                if keys[j] not in self.curves:
+                    self.check_cancel()
+                    self.curves[keys[j]] = _physics_curve(keys[j], self.reach_m)
+            return
+        # elsewhere: the new sizes are computed there, one task each, and (an executor
+        # that can) each is placed with the workers once; chunks then carry its handle
+        missing = {keys[j]: self.reach_m for j in np.flatnonzero(feasible)}
+        missing = {k: v for k, v in missing.items() if k not in self.curves}
+        if not missing:
+            return
+        self.check_cancel()
+        new = _curves_of(missing, progress=None, cancel=self.cancelled, executor=self.executor)
+        self.curves.update(new)
+        if isinstance(self.executor, SharingExecutor):
+            handles = self.executor.share_many(list(new.values()))
+            self.shared.update(zip(new, handles, strict=True))
 
     def rows(self, xs: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
         """Rows of designs given by their variables, in order (cancellable)."""
@@ -613,7 +631,9 @@ class _Evaluator:
             physics = None
             if keys:
                 wanted = {keys[j] for j in range(start, min(start + self.chunk_size, len(xs)))}
-                physics = {k: self.curves[k] for k in wanted if k in self.curves}
+                physics = {
+                    k: self.shared.get(k, self.curves[k]) for k in wanted if k in self.curves
+                }
             futures.append(
                 self.executor.submit(
                     _evaluate_rows, self.settings, part, physics, self.demagnetisation

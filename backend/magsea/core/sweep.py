@@ -130,13 +130,19 @@ class SharingExecutor(Executor, Protocol):
     """An executor that can place a value with its workers once (Dask's scatter).
 
     ``share(value)`` returns a handle that stands for ``value`` in the arguments of
-    later :meth:`submit` calls; ``window`` is the number of tasks worth keeping in flight.
+    later :meth:`submit` calls (also inside a dict or list argument); ``share_many`` does
+    so for several values at once; ``window`` is the number of tasks worth keeping in
+    flight.
     """
 
     window: int
 
     def share(self, value: Any) -> Any:
         """Place ``value`` with the workers; return the handle to pass instead."""
+        ...
+
+    def share_many(self, values: Sequence[Any]) -> list[Any]:
+        """:meth:`share` of each value, in one exchange with the workers."""
         ...
 
 
