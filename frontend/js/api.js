@@ -211,9 +211,10 @@ export function showInfo(message, id = "page-info") {
   if (el) el.textContent = message;
 }
 
-// Download a file from the API (CSV/JSON exports) keeping the server's filename.
-export async function download(path, fallbackName) {
-  const response = await request("GET", path, undefined, { raw: true });
+// Download a file from the API (CSV/JSON exports) keeping the server's filename; with a
+// body, the file is the answer to a POST of it.
+export async function download(path, fallbackName, body = undefined) {
+  const response = await request(body === undefined ? "GET" : "POST", path, body, { raw: true });
   const blob = await response.blob();
   const disposition = response.headers.get("content-disposition") || "";
   const match = /filename="?([^";]+)"?/.exec(disposition);

@@ -3,12 +3,13 @@
 // responses of the linear plants for the low, high and scheduled gains (Fig. 18/21).
 
 import "./layout.js";
-import { api, clearErrors, showError } from "./api.js";
+import { api, clearErrors, download, showError } from "./api.js";
 import { baseLayout, COLORS, draw, line, placeholder, points } from "./plots.js";
 import { el, fmt } from "./units.js";
 import { simulateAll } from "./simjobs.js";
 import { CONTROLLERS, PLANTS, saveNamed } from "./saved.js";
 import { assumptionsValue, mountAssumptions } from "./assumptions.js";
+import { presets, presetText } from "./presets.js";
 
 const form = document.getElementById("control-form");
 
@@ -312,3 +313,69 @@ document.getElementById("send-to-simulation").addEventListener("click", async ()
     showSaveError(err);
   }
 });
+
+// ---- export for firmware --------------------------------------------------------------
+
+const firmwareForm = document.getElementById("firmware-form");
+const firmwareStatus = document.getElementById("firmware-status");
+
+presets().then((list) => {
+  const select = document.getElementById("firmware-preset");
+  for (const p of list) select.append(el("option", { value: p.name, text: presetText(p) }));
+});
+
+// POST /api/control/firmware: the controller of the save form, with this form's design.
+function firmwareBody(format) {
+  const { controller, params } = controllerToSave();
+  const text =
+    controller.kind === "scheduled"
+      ? `scheduled:${controller.schedule_method}`
+      : `lqr:${controller.stiffness_nm_per_rad}`;
+  const body = {
+    controller: text,
+    q1: controller.q1,
+    q2: controller.q2,
+    r: controller.r,
+    k_min_nm_per_rad: controller.k_min_nm_per_rad,
+    k_max_nm_per_rad: controller.k_max_nm_per_rad,
+    sample_rate_hz: controller.sample_rate_hz,
+    current_limit_a: controller.current_limit_a,
+    params,
+    format,
+    fixed_point: document.getElementById("firmware-fixed").checked,
+    ...withAssumptions(),
+  };
+  const preset = document.getElementById("firmware-preset").value;
+  if (preset) body.preset = preset;
+  return body;
+}
+
+// Errors about the weights and parameters belong to the top form, about the loop rate
+// and limit to the save form, the rest (the design) here.
+function showFirmwareError(err) {
+  const field = String(err.field || "");
+  if (/^(sample_rate_hz|current_limit_a)$/.test(field)) {
+    err.field = `controller.${field}`;
+    showError(err, saveForm);
+  } else if (/^(q1|q2|r|k_m|params\.)/.test(field)) {
+    showError(err, form);
+  } else {
+    showError(err, firmwareForm);
+  }
+}
+
+async function exportFirmware(format) {
+  for (const f of [form, saveForm, firmwareForm]) clearErrors(f);
+  firmwareStatus.textContent = "exporting…";
+  const name = format === "zip" ? "magsea-controller.zip" : "magsea-controller.json";
+  try {
+    await download("/api/control/firmware", name, firmwareBody(format));
+    firmwareStatus.textContent = `Exported ${format === "zip" ? "the C sources and JSON" : "the JSON"}.`;
+  } catch (err) {
+    firmwareStatus.textContent = "";
+    showFirmwareError(err);
+  }
+}
+
+document.getElementById("export-firmware").addEventListener("click", () => exportFirmware("zip"));
+document.getElementById("export-firmware-json").addEventListener("click", () => exportFirmware("json"));

@@ -11,7 +11,6 @@ largest command (its full scale).
 from __future__ import annotations
 
 import json
-import subprocess
 import zipfile
 from pathlib import Path
 
@@ -27,96 +26,20 @@ from magsea.export.firmware import (
     c_sources,
     exported_for_design,
     firmware_zip,
-    fixed_sources,
     write_controller,
 )
-from magsea.export.firmware_fixed import FIXED_FORMATS, fixed_layout
+from magsea.export.firmware_replay import replay
 
-FLOAT_DRIVER = r"""
-#include <stdio.h>
-#include <stdlib.h>
-#include "magsea_controller.h"
-/* first line: holding current; then reference,torque,deflection,rate,hot per sample */
-int main(int argc, char **argv)
-{
-    char line[512];
-    magsea_controller ctl;
-    FILE *in = argc == 2 ? fopen(argv[1], "r") : NULL;
-    if (in == NULL || fgets(line, sizeof line, in) == NULL) {
-        return 2;
-    }
-    magsea_controller_reset(&ctl, (float)strtod(line, NULL));
-    while (fgets(line, sizeof line, in) != NULL) {
-        magsea_measurement m;
-        char *p = line;
-        m.reference_nm = (float)strtod(p, &p);
-        m.torque_nm = (float)strtod(p + 1, &p);
-        m.deflection_rad = (float)strtod(p + 1, &p);
-        m.torque_rate_nm_per_s = (float)strtod(p + 1, &p);
-        m.thermal_limited = (int)strtol(p + 1, &p, 10);
-        printf("%.9g\n", (double)magsea_controller_step(&ctl, &m));
-    }
-    fclose(in);
-    return 0;
-}
-"""
-
-FIXED_DRIVER = r"""
-#include <stdio.h>
-#include <stdlib.h>
-#include "magsea_controller_fixed.h"
-int main(int argc, char **argv)
-{
-    char line[512];
-    magsea_fx_controller ctl;
-    FILE *in = argc == 2 ? fopen(argv[1], "r") : NULL;
-    if (in == NULL || fgets(line, sizeof line, in) == NULL) {
-        return 2;
-    }
-    magsea_fx_controller_reset(&ctl, (int32_t)strtol(line, NULL, 10));
-    while (fgets(line, sizeof line, in) != NULL) {
-        magsea_fx_measurement m;
-        char *p = line;
-        m.reference_q20 = (int32_t)strtol(p, &p, 10);
-        m.torque_q20 = (int32_t)strtol(p + 1, &p, 10);
-        m.deflection_counts = (int32_t)strtol(p + 1, &p, 10);
-        m.torque_rate_q12 = (int32_t)strtol(p + 1, &p, 10);
-        m.thermal_limited = (int)strtol(p + 1, &p, 10);
-        printf("%ld\n", (long)magsea_fx_controller_step(&ctl, &m));
-    }
-    fclose(in);
-    return 0;
-}
-"""
-
-CFLAGS = ["-Wall", "-Wextra", "-Werror", "-std=c99", "-pedantic", "-O2"]
+SWEEP = parse_scenario("tracking:5", amplitude_nm=3.0, f0_hz=1.0, f1_hz=200.0, duration_s=0.5)
 
 
-def _build(gcc: str, tmp: Path, files: dict[str, str], driver: str, source: str) -> Path:
-    for name, text in files.items():
-        (tmp / name).write_text(text)
-    (tmp / "driver.c").write_text(driver)
-    exe = tmp / "driver"
-    out = subprocess.run(
-        [gcc, *CFLAGS, "-I", str(tmp), "-o", str(exe), str(tmp / "driver.c"), str(tmp / source)],
-        capture_output=True, text=True, check=False,
-    )  # fmt: skip
-    assert out.returncode == 0, out.stderr
-    return exe
-
-
-def _run(exe: Path, path: Path, lines: list[str]) -> np.ndarray:
-    path.write_text("\n".join(lines) + "\n")
-    out = subprocess.run([str(exe), str(path)], capture_output=True, text=True, check=True)
-    return np.array(out.stdout.split(), dtype=float)
-
-
-def _simulated(assumptions: str, text: str, **options: object):
+def _simulated(assumptions: str, text: str, sweep: bool = False, **options: object):
     aset = assumption_set(assumptions)
     spring = aset.spring()
     plant = aset.plant("nonlinear", spring)
     ctl = aset.controller(text, spring=spring, **options)
-    res = simulate(plant, ctl, parse_scenario("step:0:5"), warn=False)
+    scenario = SWEEP if sweep else parse_scenario("step:0:5")
+    res = simulate(plant, ctl, scenario, warn=False, record_rate_hz=1e9)  # every step
     ex = export_controller(ctl, plant.params, spring, drivetrain=plant.drivetrain, stop=plant.stop)
     return ex, sampled_inputs(res, plant, ctl)
 
@@ -127,6 +50,7 @@ CASES = {
     "difference": ("hardware", "scheduled", {"torque_rate_estimator": "difference",
                                              "encoder_counts_per_rev": 2**14}),
     "fraction": ("thesis", "scheduled", {"sample_rate_hz": 5000.0}),  # the fit, no delay
+    "sweep": ("hardware", "scheduled", {"sweep": True}),  # 1..200 Hz tracking, 5001 samples
 }  # fmt: skip
 
 
@@ -140,32 +64,13 @@ def test_c_step_matches_the_python_controller(case: str, tmp_path: Path) -> None
     np.testing.assert_allclose(py.current_a, inputs.current_a, rtol=1e-9, atol=1e-12)
     assert np.max(np.abs(py.current_a)) > 1.0
 
-    # float
-    exe = _build(gcc, tmp_path, c_sources(ex), FLOAT_DRIVER, "magsea_controller.c")
-    keys = ("reference_nm", "torque_nm", "deflection_rad", "torque_rate_nm_per_s")
-    rows = [repr(float(inputs.holding_current_a))]
-    for i in range(inputs.time_s.size):
-        vals = [repr(float(getattr(inputs, k)[i])) for k in keys]
-        rows.append(",".join([*vals, str(int(inputs.thermal_limited[i]))]))
-    c = _run(exe, tmp_path / "in.csv", rows)
+    # float: the compiled step over the same inputs
+    c = replay(ex, inputs, tmp_path, compiler=gcc)
     assert c.shape == py.current_a.shape
     scale = np.maximum(np.abs(py.current_a), py.term_scale_a)
     assert np.all(np.abs(c - py.current_a) <= 1e-5 * scale)
-
-    # fixed point, from the same inputs in its Q formats
-    lay = fixed_layout(ex)
-    fm = FIXED_FORMATS
-    exe = _build(gcc, tmp_path, fixed_sources(ex), FIXED_DRIVER, "magsea_controller_fixed.c")
-    rows = [str(round(inputs.holding_current_a * 2 ** fm["current"]))]
-    for i in range(inputs.time_s.size):
-        rows.append(",".join(str(v) for v in (
-            round(inputs.reference_nm[i] * 2 ** fm["torque"]),
-            round(inputs.torque_nm[i] * 2 ** fm["torque"]),
-            round(inputs.deflection_rad[i] / lay.lsb_rad),
-            round(inputs.torque_rate_nm_per_s[i] * 2 ** fm["rate"]),
-            int(inputs.thermal_limited[i]),
-        )))  # fmt: skip
-    fx = _run(exe, tmp_path / "in_fixed.csv", rows) / 2 ** fm["current"]
+    # fixed point, from the same inputs rounded to its Q formats
+    fx = replay(ex, inputs, tmp_path, fixed_point=True, compiler=gcc)
     full_scale = float(np.max(np.abs(py.current_a)))
     assert np.max(np.abs(fx - py.current_a)) <= 1e-4 * full_scale
 

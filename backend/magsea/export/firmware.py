@@ -54,6 +54,7 @@ def exported_for_design(
     design: Any = None,
     design_name: str | None = None,
     params: Any = None,
+    options: dict[str, Any] | None = None,
 ) -> ExportedController:
     """The exported controller of a design under a set of assumptions.
 
@@ -73,6 +74,9 @@ def exported_for_design(
         A design instead of a preset (``design_name`` names it, default ``custom``).
     params : ActuatorParams, optional
         Motor and gearbox parameters (Table III defaults).
+    options : dict, optional
+        Further :class:`~magsea.core.control.Controller` fields (``q1``, ``q2``, ``r``,
+        ``k_min_nm_per_rad``, ``current_limit_a``, ...); None values take the defaults.
 
     Returns
     -------
@@ -86,7 +90,9 @@ def exported_for_design(
     aset = assumption_set(assumptions, design=design, params=params, design_name=design_name)
     spring = aset.spring()
     plant = aset.plant("nonlinear", spring)
-    ctl = aset.controller(controller, spring=spring, sample_rate_hz=sample_rate_hz)
+    ctl = aset.controller(
+        controller, spring=spring, sample_rate_hz=sample_rate_hz, **(options or {})
+    )
     return export_controller(
         ctl, plant.params, spring, drivetrain=plant.drivetrain, stop=plant.stop,
         info={"design": aset.design_name, "assumptions": aset.name,

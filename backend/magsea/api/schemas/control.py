@@ -161,3 +161,37 @@ class ScheduleOut(BaseModel):
         default=None,
         description="hardware: N1, N2, N_FF and M_j of the discrete LQR at each grid point.",
     )
+
+
+class FirmwareIn(Weights):
+    """The controller of a design to export for firmware (C sources and JSON)."""
+
+    preset: str | None = Field(
+        default=None,
+        description="Built-in design (GET /api/element/presets); default: the one the "
+        "assumptions model.",
+    )
+    controller: str = Field(
+        default="scheduled",
+        description="scheduled[:fraction|table|exact] or lqr:K (K in Nm/rad).",
+        max_length=40,
+    )
+    assumptions: Literal["thesis", "hardware"] = AssumptionsField
+    sample_rate_hz: float | None = Field(
+        default=None, ge=10, le=1e7,
+        description="Loop rate in Hz (default: the assumptions'; thesis needs one).",
+    )  # fmt: skip
+    current_limit_a: float | None = Field(default=None, gt=0, le=1e4)
+    k_min_nm_per_rad: float | None = Field(default=None, ge=1e-3, le=1e6)
+    k_max_nm_per_rad: float | None = Field(default=None, ge=1e-3, le=1e6)
+    params: ActuatorParamsIn = Field(default_factory=ActuatorParamsIn)
+    format: Literal["zip", "json"] = Field(
+        default="zip",
+        description="zip: magsea_controller.h/.c (float), the fixed-point pair and the JSON; "
+        "json: the JSON form only.",
+    )
+    fixed_point: bool = Field(default=True, description="Include the fixed-point pair (zip).")
+
+    model_config = ConfigDict(
+        json_schema_extra={"examples": [{}, {"controller": "lqr:40", "format": "json"}]}
+    )

@@ -7,12 +7,13 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
-from magsea.api.schemas.control import LqrIn, ScheduleIn
+from magsea.api.schemas.control import FirmwareIn, LqrIn, ScheduleIn
 from magsea.core.plant import ActuatorParams
 from magsea.errors import ControlError, MagseaError
 
 if TYPE_CHECKING:
     from magsea.core.assumptions import AssumptionSet
+    from magsea.core.controller_step import ExportedController
 
 _T = TypeVar("_T")
 
@@ -91,3 +92,24 @@ def schedule_design(body: ScheduleIn) -> dict[str, Any]:
         return out
 
     return numerically("gain schedule", compute, strict=True)
+
+
+def firmware_export(body: FirmwareIn) -> tuple[ExportedController, bytes | None]:
+    """The exported controller of a request, and the zip of its files (``format=zip``)."""
+    from magsea.export.firmware import exported_for_design, firmware_zip
+
+    options = {
+        "q1": body.q1, "q2": body.q2, "r": body.r, "current_limit_a": body.current_limit_a,
+        "k_min_nm_per_rad": body.k_min_nm_per_rad, "k_max_nm_per_rad": body.k_max_nm_per_rad,
+    }  # fmt: skip
+
+    def compute() -> tuple[ExportedController, bytes | None]:
+        ex = exported_for_design(
+            body.preset, controller=body.controller, assumptions=body.assumptions,
+            sample_rate_hz=body.sample_rate_hz, options=options,
+            params=ActuatorParams(**body.params.model_dump()),
+        )  # fmt: skip
+        data = firmware_zip(ex, fixed_point=body.fixed_point) if body.format == "zip" else None
+        return ex, data
+
+    return numerically("firmware export", compute)

@@ -1,0 +1,51 @@
+"""POST /api/control/firmware: the core's exported controller as a zip or JSON."""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+from collections.abc import Callable
+
+from starlette.testclient import TestClient
+
+from magsea.core.controller_step import ExportedController
+from magsea.export.firmware import exported_for_design
+
+
+def test_zip_holds_the_c_sources_and_the_cores_json(client: TestClient) -> None:
+    response = client.post("/api/control/firmware", json={})
+    assert response.status_code == 200, response.text
+    assert response.headers["content-type"] == "application/zip"
+    assert (
+        "magsea-controller-okken2021-prototype-physics.zip"
+        in (response.headers["content-disposition"])
+    )
+    with zipfile.ZipFile(io.BytesIO(response.content)) as zf:
+        names = set(zf.namelist())
+        data = json.loads(zf.read("magsea_controller.json"))
+        header = zf.read("magsea_controller.h").decode()
+    assert {"magsea_controller.c", "magsea_controller_fixed.h"} <= names
+    assert "#define MAGSEA_DELAY_SAMPLES 1" in header
+    core = exported_for_design().to_dict()
+    assert data["schedule"] == core["schedule"]
+    assert ExportedController.from_dict(data).gains.shape == (46, 4)
+
+
+def test_json_follows_the_request(client: TestClient) -> None:
+    body = {"controller": "lqr:40", "format": "json", "q1": 2.0, "current_limit_a": 5.0,
+            "assumptions": "thesis", "sample_rate_hz": 4000}  # fmt: skip
+    response = client.post("/api/control/firmware", json=body)
+    assert response.status_code == 200, response.text
+    data = response.json()
+    assert data["sample_rate_hz"] == 4000.0 and data["limits"]["peak_current_a"] == 5.0
+    assert data["info"]["controller"]["q1"] == 2.0 and data["info"]["assumptions"] == "thesis"
+    assert len(data["schedule"]["gains"]) == 1
+
+
+def test_firmware_errors_name_the_field(client: TestClient, check_error: Callable) -> None:
+    post = lambda body: client.post("/api/control/firmware", json=body)  # noqa: E731
+    check_error(post({"assumptions": "thesis"}), 422, field="sample_rate_hz")
+    check_error(post({"preset": "nope"}), 404, field="preset")
+    check_error(post({"controller": "pid"}), 422, field="controller")
+    check_error(post({"sample_rate_hz": 1}), 422, field="sample_rate_hz")

@@ -1,0 +1,49 @@
+"""Control page: "Export for firmware" downloads the C sources and the JSON of the API."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
+
+
+def test_export_for_firmware_downloads_the_controller(page, console) -> None:
+    console.allow(r"status of 422")
+    page.goto("/control.html")
+    page.wait_for_selector("#control-status:text('grid points')")
+    page.wait_for_selector("#firmware-preset option[value='okken2021-prototype-physics']",
+                           state="attached")  # fmt: skip
+    # the zip: float and fixed-point C pairs and the JSON, of the hardware default
+    with page.expect_download() as info:
+        page.click("#export-firmware")
+    assert info.value.suggested_filename == "magsea-controller-okken2021-prototype-physics.zip"
+    with zipfile.ZipFile(info.value.path()) as zf:
+        names = set(zf.namelist())
+        data = json.loads(zf.read("magsea_controller.json"))
+    assert {"magsea_controller.h", "magsea_controller.c", "magsea_controller_fixed.c"} <= names
+    assert data["sample_rate_hz"] == 10000.0 and data["delay_samples"] == 1
+    page.wait_for_selector("#firmware-status:text('Exported')")
+    # a fixed LQR at k min, for the thesis-fit design, without the fixed-point pair
+    page.select_option("#save-kind", "lqr-low")
+    page.select_option("#firmware-preset", "okken2021-prototype")
+    with page.expect_download() as info:
+        page.click("#export-firmware-json")
+    data = json.loads(Path(info.value.path()).read_text())
+    assert data["info"]["design"] == "okken2021-prototype"
+    assert data["info"]["controller"]["code"] == "lqr:30" and len(data["schedule"]["gains"]) == 1
+    # the thesis assumptions need a loop rate: the API's words next to its field
+    page.select_option("#assumptions", "thesis")
+    page.wait_for_selector("#control-status:text('grid points')")
+    page.click("#export-firmware-json")
+    error = page.locator('[data-field="controller.sample_rate_hz"] ~ .field-error')
+    error.wait_for()
+    assert "sample_rate_hz" in error.inner_text()
+    page.fill("#save-rate", "5000")
+    with page.expect_download() as info:
+        page.click("#export-firmware-json")
+    data = json.loads(Path(info.value.path()).read_text())
+    assert data["sample_rate_hz"] == 5000.0 and data["info"]["assumptions"] == "thesis"
