@@ -62,6 +62,9 @@ class Settings(BaseSettings):
     max_request_bytes: int = Field(default=2_000_000, gt=0)
     max_upload_bytes: int = Field(default=1_000_000, gt=0)
     max_sweep_designs: int = Field(default=20_000, gt=0)
+    max_optimisation_evaluations: int = Field(
+        default=20_000, gt=0, description="Largest budget (evaluations) of one optimisation."
+    )
     max_simulation_steps: int = Field(default=MAX_STEPS, gt=0)
     simulation_background_steps: int = Field(
         default=500_000, ge=0, description="Simulations needing more steps run as jobs."

@@ -114,16 +114,18 @@ def test_front_designs_reproduce_their_rows_with_the_element_model(base, force_m
         assert any("not geometrically similar" in w for w in result.warnings)
 
 
+@pytest.mark.slow
 def test_same_seed_same_front_other_seed_other_front(base) -> None:
     def run(seed: int):
-        spec = OptimizeSpec(base=base, objectives=(MASS, TORQUE), budget=240, seed=seed,
+        spec = OptimizeSpec(base=base, objectives=(MASS, TORQUE), budget=600, seed=seed,
                             check_3d=0)  # fmt: skip
         return optimize(spec).to_dict()
 
-    first, again, other = run(7), run(7), run(8)
-    assert json.dumps(first["front"]) == json.dumps(again["front"])
-    assert first["history"] == again["history"]
+    first, again, other = run(1), run(1), run(4)
+    assert len(first["front"]) >= 2 and other["front"]
+    assert json.dumps(first) == json.dumps(again)
     assert json.dumps(first["front"]) != json.dumps(other["front"])
+    assert first["history"] != other["history"]
 
 
 def test_a_process_pool_gives_the_same_front_as_the_calling_thread(base) -> None:

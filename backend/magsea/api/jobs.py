@@ -58,10 +58,11 @@ from magsea.errors import JobCancelled, MagseaError, NotFoundError
 
 log = logging.getLogger("magsea.jobs")
 
-#: Job tables: ``"sweep"`` (sweeps) and ``"simulation"`` (simulation runs, paper runs).
+#: Job tables: ``"sweep"`` (sweeps), ``"simulation"`` (simulation runs, paper runs) and
+#: ``"optimisation"`` (design optimisations).
 JOB_KINDS = tuple(repo.JOB_MODELS)
 #: Where a job of each kind is polled (``/api/<collection>/{id}``) and watched.
-_COLLECTIONS = {"sweep": "sweeps", "simulation": "simulations"}
+_COLLECTIONS = {"sweep": "sweeps", "simulation": "simulations", "optimisation": "optimisations"}
 
 Lane = Literal["short", "long"]
 #: Worker lanes: a long job never occupies a worker of the short lane.

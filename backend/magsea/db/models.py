@@ -1,5 +1,5 @@
 """ORM models of the design studio: magnet datasets, designs, requirement sets,
-sweeps with their rows, and simulation runs.
+sweeps with their rows, optimisations, and simulation runs.
 
 Numbers live in JSON columns in the same shape as the core's ``to_dict()`` output,
 so a stored object turns back into a core object with ``from_dict``.
@@ -138,6 +138,21 @@ class SimulationRun(JobMixin, Base):
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
     kind: Mapped[str] = mapped_column(String(20), default="simulation")
     inputs: Mapped[dict[str, Any]] = mapped_column(JSONType)
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSONType, default=None)
+
+
+class Optimisation(JobMixin, Base):
+    """A design optimisation (magsea.core.optimize) run as a background job: its inputs
+    (base design and spec) and, once done, its result (front, best designs, history)."""
+
+    __tablename__ = "optimisations"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), default="")
+    spec: Mapped[dict[str, Any]] = mapped_column(JSONType)
+    budget: Mapped[int] = mapped_column(Integer, default=0)
+    n_evaluations: Mapped[int] = mapped_column(Integer, default=0)
+    n_front: Mapped[int] = mapped_column(Integer, default=0)
     result: Mapped[dict[str, Any] | None] = mapped_column(JSONType, default=None)
 
 

@@ -21,6 +21,7 @@ from magsea.db.models import (
     INTERRUPTED_ERROR,
     Design,
     MagnetDataset,
+    Optimisation,
     RequirementSetRecord,
     SimulationRun,
     Sweep,
@@ -430,17 +431,53 @@ def delete_simulation_run(db: Session, *, run_id: int) -> None:
     _flush(db, "simulation run")
 
 
+# --- optimisations ----------------------------------------------------------------------
+
+
+def create_optimisation(
+    db: Session, *, spec: dict[str, Any], budget: int, name: str = ""
+) -> Optimisation:
+    """Store a queued optimisation with its inputs."""
+    record = Optimisation(spec=dict(spec), budget=budget, name=name, created_at=utcnow())
+    db.add(record)
+    _flush(db, "optimisation")
+    return record
+
+
+def get_optimisation(db: Session, *, optimisation_id: int) -> Optimisation:
+    """Return the optimisation ``optimisation_id``."""
+    return _get(db, Optimisation, optimisation_id, "optimisation")
+
+
+def list_optimisations(db: Session) -> Sequence[Optimisation]:
+    """Return every optimisation, newest first."""
+    return db.scalars(select(Optimisation).order_by(Optimisation.id.desc())).all()
+
+
+def set_optimisation_result(
+    db: Session, *, optimisation_id: int, result: dict[str, Any]
+) -> Optimisation:
+    """Store a finished optimisation's result (``OptimizeResult.to_dict``)."""
+    record = get_optimisation(db, optimisation_id=optimisation_id)
+    record.result = result
+    record.n_evaluations = int(result.get("evaluations") or 0)
+    record.n_front = len(result.get("front") or [])
+    _flush(db, "optimisation")
+    return record
+
+
 # --- jobs ------------------------------------------------------------------------------
 
 #: The job tables by kind: ``"sweep"`` (sweeps) and ``"simulation"`` (simulations, paper runs).
-JOB_MODELS: dict[str, type[Sweep] | type[SimulationRun]] = {
+JOB_MODELS: dict[str, type[Sweep] | type[SimulationRun] | type[Optimisation]] = {
     "sweep": Sweep,
     "simulation": SimulationRun,
+    "optimisation": Optimisation,
 }
-_JOB_NAMES = {"sweep": "sweep", "simulation": "simulation run"}
+_JOB_NAMES = {"sweep": "sweep", "simulation": "simulation run", "optimisation": "optimisation"}
 
 
-def get_job(db: Session, *, kind: str, job_id: int) -> Sweep | SimulationRun:
+def get_job(db: Session, *, kind: str, job_id: int) -> Sweep | SimulationRun | Optimisation:
     """The job ``job_id`` of ``kind`` (a key of :data:`JOB_MODELS`)."""
     return _get(db, JOB_MODELS[kind], job_id, _JOB_NAMES[kind])
 
@@ -453,7 +490,7 @@ def set_job_status(
     status: str,
     progress: float | None = None,
     error: dict[str, Any] | None = None,
-) -> Sweep | SimulationRun:
+) -> Sweep | SimulationRun | Optimisation:
     """Set a job's status (and progress/error); stamps start and finish times."""
     job = get_job(db, kind=kind, job_id=job_id)
     _set_job_status(job, status, progress, error)
@@ -468,7 +505,7 @@ def delete_job(db: Session, *, kind: str, job_id: int) -> None:
 
 
 def _set_job_status(
-    job: Sweep | SimulationRun,
+    job: Sweep | SimulationRun | Optimisation,
     status: str,
     progress: float | None,
     error: dict[str, Any] | None,

@@ -1,0 +1,105 @@
+"""Schemas of /api/optimisations."""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from magsea.api.schemas.common import MAX_ID, JobError, JobStatus
+from magsea.api.schemas.element import DesignSource, RequirementSetIn
+
+
+class OptimisationCreate(DesignSource):
+    """A design optimisation around a base design (default: okken2021-prototype-physics).
+
+    The core (magsea.core.optimize) checks every value: an error names the field, the
+    value and the allowed range.
+    """
+
+    name: str = Field(default="", max_length=200)
+    objectives: list[str] = Field(
+        min_length=1, max_length=3, examples=[["min:element_mass_kg", "max:torque_range_nm"]],
+        description="One to three of min:METRIC / max:METRIC (GET /api/meta/optimisation).",
+    )  # fmt: skip
+    requirement_set_id: int | None = Field(default=None, ge=1, le=MAX_ID)
+    requirements: RequirementSetIn | None = Field(
+        default=None, description="Inline constraints (default Okken (2021) Table 2.2)."
+    )
+    ranges: dict[str, list[float]] | None = Field(
+        default=None, max_length=10,
+        description="[low, high] per variable in SI units (n_arms, free_travel_rad, "
+        "inner_radius_m, face_setback_m; with magnet_sizes 'free' also outer_radius_m, "
+        "magnet_width_m, magnet_height_m).",
+    )  # fmt: skip
+    magnet_sizes: Literal["catalogue", "free"] = "catalogue"
+    magnets: list[str] | None = Field(default=None, min_length=1, max_length=200)
+    grades: list[str] | None = Field(default=None, min_length=1, max_length=64)
+    magnet_types: list[Literal["box", "arc"]] = Field(default=["box"], min_length=1, max_length=2)
+    force_model: Literal["physics", "scaled"] = "physics"
+    budget: int = Field(default=2000, ge=4, description="Evaluations, at most "
+                        "MAGSEA_MAX_OPTIMISATION_EVALUATIONS.")  # fmt: skip
+    population: int = Field(default=40, ge=4, le=1000)
+    seed: int = Field(default=0, ge=0, le=2**32 - 1)
+    check_3d: int = Field(default=3, ge=0, le=20)
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "name": "lighter than the prototype",
+                    "objectives": ["min:element_mass_kg", "max:torque_range_nm"],
+                    "budget": 2000,
+                    "seed": 0,
+                }
+            ]
+        }
+    )
+
+
+class OptimisationSummary(BaseModel):
+    """An optimisation's status without its result."""
+
+    id: int
+    name: str
+    status: JobStatus
+    progress: float = Field(ge=0, le=1)
+    budget: int
+    n_evaluations: int
+    n_front: int
+    error: JobError | None
+    created_at: dt.datetime
+    started_at: dt.datetime | None
+    finished_at: dt.datetime | None
+
+
+class OptimisationOut(OptimisationSummary):
+    """An optimisation with its inputs and, once done, its result."""
+
+    spec: dict[str, Any] = Field(description="Inputs: base design and optimisation spec.")
+    result: dict[str, Any] | None = Field(
+        description=(
+            "front (row: parameters, metrics, verdicts; objectives; design: the design to "
+            "open; check_3d), best (objective -> front index), closest (when nothing "
+            "passes), evaluations, generations, first_passing_evaluation, history, warnings, "
+            "assumptions."
+        )
+    )
+
+
+def optimisation_summary(record: Any) -> dict[str, Any]:
+    """The summary fields of a stored optimisation."""
+    return {
+        "id": record.id,
+        "name": record.name,
+        "status": record.status,
+        "progress": record.progress,
+        "budget": record.budget,
+        "n_evaluations": record.n_evaluations,
+        "n_front": record.n_front,
+        "error": record.error,
+        "created_at": record.created_at,
+        "started_at": record.started_at,
+        "finished_at": record.finished_at,
+    }
