@@ -14,14 +14,27 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, TypeGuard
 
 from magsea import __version__
-from magsea.cli import bench, cad, control, element, firmware, optimize, server, sheets, verify
+from magsea.cli import (
+    bench,
+    cad,
+    control,
+    dynamic,
+    element,
+    firmware,
+    optimize,
+    server,
+    sheets,
+    verify,
+)
 from magsea.errors import MagseaError
 
 if TYPE_CHECKING:
     from pydantic import ValidationError
 
 #: The modules that register sub-commands (``register(subparsers)``), in --help order.
-COMMAND_MODULES = (element, verify, optimize, sheets, cad, control, firmware, server, bench)
+COMMAND_MODULES = (
+    element, verify, optimize, sheets, cad, control, firmware, server, bench, dynamic,
+)  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:

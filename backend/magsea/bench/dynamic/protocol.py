@@ -14,12 +14,15 @@ stream, indexed by sample), :class:`Start`, :class:`Stop`, :class:`Gains` (the J
 the exported controller), :class:`Limits` (the board's own safety limits) and
 :class:`Heartbeat`. The README's "Dynamic bench protocol" section is the specification.
 
-Why binary: a frame is 31 payload bytes, 37 on the wire (:data:`FRAME_WIRE_BYTES`),
-74 kB/s at 2 kHz; the same fields as text are 60..90 bytes a line (the benchmark
-``benchmarks/dynamic_bench.py`` measures both). Native full-speed USB CDC carries either
-(about 1 MB/s), but a UART bridge at 1 Mbaud (100 kB/s) carries only the binary frames,
-text has no integrity check of its own, and formatting numbers on the board costs time
-in the control interrupt.
+Why binary (figures from ``benchmarks/dynamic_bench.py`` on the frames of an emulator
+run): a frame is 31 payload bytes, 37 on the wire (:data:`FRAME_WIRE_BYTES`), 74 kB/s at
+2 kHz; the same fields as a text line are 48 bytes on average (56 at most), 96 kB/s.
+Both fit full-speed USB CDC (at most 1.216 MB/s: 6 % and 8 % at 2 kHz, 15 % and 20 % at
+5 kHz), so text *would* hold 2 kHz over the board's native USB port. Over a 1 Mbaud UART
+bridge (a debug probe's virtual COM port) text needs 96 % at 2 kHz (no margin), binary
+74 %. Binary is chosen for the CRC (a text line has no integrity check), the fixed frame
+size, and no number formatting in the board's control interrupt. On the host, Python
+decodes a binary frame in about 10 us, a text line in 5 us: 2 % of a core at 2 kHz.
 
 Examples
 --------
@@ -330,7 +333,10 @@ class Hello(Message):
                 field="packet",
                 value=len(body),
             )
-        fields = struct.unpack("<" + cls.FORMAT, body[:size])
+        fields = [
+            float(f"{v:.7g}") if isinstance(v, float) else v  # float32: its 7 digits
+            for v in struct.unpack("<" + cls.FORMAT, body[:size])
+        ]
         return cls(*fields, name=body[size:].decode("utf-8", errors="replace"))
 
     @property
