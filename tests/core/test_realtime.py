@@ -33,7 +33,7 @@ def test_realtime_steps_match_the_hardware_kernel_with_a_pass_through_controller
     sp = spring_record(plant.spring)
     dc = DiscreteRecord(False, 0, np.array([1.0]), np.array([[0.0, 0.0, 1.0]]), sp, 0, 0.0,
                         0.0, 0.0, 0)  # fmt: skip
-    sr = ScenarioRecord(0, current_a, 0.0, 1.0, 1.0, 1.0, False, 0.0)
+    sr = ScenarioRecord(0, current_a, 0.0, 1.0, 1.0, 1.0, False, 0.0, np.zeros(1), 0.0)
     m = rt.substeps
     grid = StepRecord(1.0 / rate / m, n_samples * m, m, m)
     state0, _ = hardware_state0(plant, 0.0)

@@ -134,7 +134,7 @@ def advance_flat(
         hwv[8], hwv[9], hwv[10], hwv[11], hwv[12], hwv[13], hwv[14], hwv[15],
     )  # fmt: skip
     dc = DiscreteRecord(False, 0, bp[:1], coef[:1, :1], sp, 0, 0.0, 0.0, 0.0, 0)
-    sr = ScenarioRecord(0, 0.0, 0.0, 1.0, 1.0, 1.0, False, 0.0)
+    sr = ScenarioRecord(0, 0.0, 0.0, 1.0, 1.0, 1.0, False, 0.0, bp[:1], 0.0)
     advance(state, u, period, n_sub, pl, sp, hw, dc, sr, counters[:1], counters, out)
 
 
