@@ -187,6 +187,7 @@ function markClean(pickValue) {
   state.dirty = false;
   shownPick = pickValue;
   document.getElementById("save-status").textContent = "";
+  updateSheetButtons();
 }
 
 // ---- Eq 1 / Eq 2 helpers -------------------------------------------------------------
@@ -331,9 +332,10 @@ function onEdit() {
 }
 
 form.addEventListener("input", (event) => {
-  if (event.target === pick) return;
+  if (event.target === pick || event.target.id === "sheet-assumptions") return;
   state.dirty = true;
   document.getElementById("save-status").textContent = "unsaved changes";
+  updateSheetButtons();
   if (event.target === nameInput) return;
   onEdit();
 });
@@ -655,6 +657,61 @@ function updateExportButtons() {
     button.disabled = !saved;
     button.title = saved ? "" : "Save the design first";
   }
+  updateSheetButtons();
+}
+
+// ---- datasheet and bill of materials ---------------------------------------------------
+
+// Where the sheets of the design shown come from: the stored design, or the preset as
+// it is; an edited design has no sheet until it is saved (the sheet documents what is stored).
+function sheetBase() {
+  if (state.dirty) return null;
+  if (state.designId !== null) return `/api/designs/${state.designId}`;
+  if (state.preset) return `/api/element/presets/${encodeURIComponent(state.preset)}`;
+  return null;
+}
+
+const SHEET_BUTTONS = ["datasheet", "datasheet-pdf", "bom-csv"];
+const SAVE_FIRST = "Save the design first: a sheet documents a stored design or a preset as it is.";
+
+function updateSheetButtons() {
+  const base = sheetBase();
+  for (const id of SHEET_BUTTONS) document.getElementById(id).disabled = base === null;
+  const status = document.getElementById("sheet-status");
+  if (base === null) status.textContent = SAVE_FIRST;
+  else if (status.textContent === SAVE_FIRST) status.textContent = "";
+}
+
+async function sheetDownload(button, path, fallback, what) {
+  const status = document.getElementById("sheet-status");
+  for (const id of SHEET_BUTTONS) document.getElementById(id).disabled = true;
+  button.setAttribute("aria-busy", "true");
+  status.textContent = `${what}: computing (the datasheet simulates a step and a sweep, a few seconds) ...`;
+  try {
+    await download(path, fallback);
+    status.textContent = `${what} downloaded.`;
+  } catch (err) {
+    status.textContent = "";
+    showError(err, form);
+  } finally {
+    button.removeAttribute("aria-busy");
+    updateSheetButtons();
+  }
+}
+
+for (const [id, file, what] of [
+  ["datasheet", "datasheet.html", "Datasheet"],
+  ["datasheet-pdf", "datasheet.pdf", "Datasheet (PDF)"],
+  ["bom-csv", "bom.csv", "Bill of materials"],
+]) {
+  const button = document.getElementById(id);
+  button.addEventListener("click", () => {
+    const base = sheetBase();
+    if (base === null) return;
+    const assumptions = document.getElementById("sheet-assumptions").value;
+    const query = file.startsWith("datasheet") ? `?assumptions=${assumptions}` : "";
+    sheetDownload(button, `${base}/${file}${query}`, file, what);
+  });
 }
 
 async function save({ copy = false } = {}) {

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 from numpy.testing import assert_allclose
+from tests.export.sheets import prototype_sheet
 
 from magsea import __version__
 from magsea.cli import main
@@ -21,7 +22,6 @@ from magsea.export.bom import build_bom
 from magsea.export.datasheet import (
     DatasheetOptions,
     chromium_path,
-    datasheet_data,
     print_pdf,
     render_html,
     write_datasheet,
@@ -61,9 +61,7 @@ class _Refs(HTMLParser):
 
 @pytest.fixture(scope="module")
 def sheet() -> tuple[dict, str]:
-    design = get_preset(PHYSICS)
-    data = datasheet_data(design, name="Okken (2021) prototype", preset=PHYSICS)
-    return data, render_html(data)
+    return prototype_sheet()
 
 
 def test_html_references_no_url(sheet) -> None:

@@ -184,8 +184,11 @@ def datasheet_data(
     spring = aset.spring()
     k_min, k_max = aset.schedule_range_nm_per_rad()
     schedule = gain_schedule(k_min, k_max, params=aset.params)
-    discrete = aset.discrete_schedule(schedule.stiffness_nm_per_rad, schedule.q1, schedule.q2,
-                                      schedule.r)  # fmt: skip
+    # the discrete table (hardware) at the rows the sheet shows: each point solves a DARE
+    shown = schedule.stiffness_nm_per_rad[_rows_every(len(schedule.stiffness_nm_per_rad), 12)]
+    discrete = aset.discrete_schedule(shown, schedule.q1, schedule.q2, schedule.r)
+    if discrete is not None:
+        discrete["stiffness_nm_per_rad"] = shown.tolist()
     controller = aset.controller("scheduled", spring=spring)
     plant = aset.plant("nonlinear", spring)
     step_nm = opts.step_nm if opts.step_nm is not None else _round01(0.5 * torque_range)
@@ -404,8 +407,9 @@ def _schedule_figure(data: dict[str, Any]) -> Any:
     if disc:
         fig.add_trace(
             go.Scatter(
-                x=s["stiffness_nm_per_rad"],
+                x=disc["stiffness_nm_per_rad"],
                 y=disc["n2"],
+                mode="lines+markers",
                 name=f"N2, discrete LQR at {disc['sample_rate_hz']:g} Hz",
             )
         )
@@ -781,8 +785,8 @@ def render_html(data: dict[str, Any]) -> str:
             f"{disc['delay_samples']} sample delay; the loop the hardware runs)</h3>")  # fmt: skip
         add(_table(
             ["k [Nm/rad]", "N1", "N2", "N_FF", *m_cols],
-            [[s["stiffness_nm_per_rad"][i], disc["n1"][i], disc["n2"][i], disc["n_ff"][i],
-              *[col[i] for col in disc["m"]]] for i in idx],
+            [[k, disc["n1"][i], disc["n2"][i], disc["n_ff"][i], *[col[i] for col in disc["m"]]]
+             for i, k in enumerate(disc["stiffness_nm_per_rad"])],
         ))  # fmt: skip
     add("</section>")
 

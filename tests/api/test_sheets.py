@@ -1,0 +1,76 @@
+"""Bill of materials and datasheet routes: stored designs and presets."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import pytest
+from starlette.testclient import TestClient
+
+from magsea.core.element import element_metrics
+from magsea.core.presets import get_preset
+from magsea.core.tables import csv_rows
+from magsea.export.bom import BOM_COLUMNS
+
+PHYSICS = "okken2021-prototype-physics"
+
+
+def test_bom_of_a_stored_design_and_of_a_preset(client: TestClient, check_error: Callable) -> None:
+    created = client.post(
+        "/api/designs",
+        json={
+            "name": "four arms",
+            "preset": PHYSICS,
+            "design": {"n_arms": 4, "magnet_width_m": 0.007},
+        },
+    ).json()
+    bom = client.get(f"/api/designs/{created['id']}/bom.json")
+    assert bom.status_code == 200
+    design = get_preset(PHYSICS).replace(n_arms=4, magnet_width_m=0.007)
+    magnet = bom.json()["rows"][0]
+    assert magnet["quantity"] == 16 == design.magnet_count
+    assert len(bom.json()["pockets"]) == 16
+    assert bom.json()["element_mass_kg"] == pytest.approx(element_metrics(design).element_mass_kg)
+    csv = client.get(f"/api/designs/{created['id']}/bom.csv")
+    assert csv.headers["content-type"].startswith("text/csv")
+    assert f'filename="design-{created["id"]}-bom.csv"' in csv.headers["content-disposition"]
+    rows = csv_rows(csv.text, comments=True)
+    assert tuple(rows[0][1]) == BOM_COLUMNS and rows[1][1][3] == "16"
+    preset = client.get(f"/api/element/presets/{PHYSICS}/bom.json").json()
+    assert preset["rows"][0]["quantity"] == 12
+    check_error(client.get("/api/designs/999/bom.json"), 404)
+    check_error(client.get("/api/element/presets/no-such-preset/bom.csv"), 404)
+
+
+@pytest.mark.slow
+def test_datasheet_of_a_stored_design_names_it_and_its_requirements(
+    client: TestClient, check_error: Callable
+) -> None:
+    reqs = client.post(
+        "/api/requirement-sets",
+        json={
+            "name": "small lab",
+            "requirements": [{"metric": "outer_diameter_m", "maximum": 0.1}],
+        },
+    ).json()
+    created = client.post(
+        "/api/designs",
+        json={"name": "lab element", "preset": PHYSICS, "requirement_set_id": reqs["id"]},
+    ).json()
+    res = client.get(f"/api/designs/{created['id']}/datasheet.html?assumptions=thesis")
+    assert res.status_code == 200 and res.headers["content-type"].startswith("text/html")
+    assert "datasheet-thesis.html" in res.headers["content-disposition"]
+    text = res.text
+    assert "<h1>lab element</h1>" in text and f"stored design #{created['id']}" in text
+    assert "Requirements: small lab" in text and "FAIL" in text  # 132 mm > 100 mm
+    assert "<td>assumptions</td><td>set</td><td>thesis</td>" in text
+    check_error(client.get(f"/api/designs/{created['id']}/datasheet.html?assumptions=lab"), 422)
+
+
+def test_pdf_without_chromium_is_a_503_that_says_so(
+    client: TestClient, check_error: Callable, monkeypatch, tmp_path
+) -> None:
+    monkeypatch.setenv("MAGSEA_CHROMIUM", str(tmp_path / "missing"))
+    body = check_error(client.get(f"/api/element/presets/{PHYSICS}/datasheet.pdf"), 503,
+                       field="pdf")  # fmt: skip
+    assert "Chromium is not installed" in body["message"]
