@@ -342,6 +342,8 @@ function firmwareBody(format) {
     current_limit_a: controller.current_limit_a,
     params,
     format,
+    torque_rate_estimator: document.getElementById("firmware-estimator").value,
+    encoder_counts_per_rev: optionalNumber("firmware-counts"),
     fixed_point: document.getElementById("firmware-fixed").checked,
     ...withAssumptions(),
   };

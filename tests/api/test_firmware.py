@@ -41,6 +41,12 @@ def test_json_follows_the_request(client: TestClient) -> None:
     assert data["sample_rate_hz"] == 4000.0 and data["limits"]["peak_current_a"] == 5.0
     assert data["info"]["controller"]["q1"] == 2.0 and data["info"]["assumptions"] == "thesis"
     assert len(data["schedule"]["gains"]) == 1
+    assert any("board measures" in n for n in data["info"]["notes"])
+    body = {"format": "json", "torque_rate_estimator": "difference",
+            "encoder_counts_per_rev": 4096, "delay_samples": 0}  # fmt: skip
+    data = client.post("/api/control/firmware", json=body).json()
+    assert data["estimator"]["torque_rate"] == "difference" and data["delay_samples"] == 0
+    assert len(data["schedule"]["columns"]) == 3
 
 
 def test_firmware_errors_name_the_field(client: TestClient, check_error: Callable) -> None:

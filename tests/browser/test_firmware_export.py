@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import zipfile
 from pathlib import Path
 
@@ -43,7 +44,11 @@ def test_export_for_firmware_downloads_the_controller(page, console) -> None:
     error.wait_for()
     assert "sample_rate_hz" in error.inner_text()
     page.fill("#save-rate", "5000")
+    page.select_option("#firmware-estimator", "difference")
+    page.fill("#firmware-counts", "16384")
     with page.expect_download() as info:
         page.click("#export-firmware-json")
     data = json.loads(Path(info.value.path()).read_text())
     assert data["sample_rate_hz"] == 5000.0 and data["info"]["assumptions"] == "thesis"
+    assert data["estimator"]["torque_rate"] == "difference"
+    assert data["estimator"]["deflection_quantum_rad"] == pytest.approx(2 * math.pi / 16384)

@@ -118,4 +118,13 @@ def test_cli_export_controller(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert code == 0
     data = json.loads((out / "magsea_controller.json").read_text())
     assert data["schedule"]["kind"] == "fraction" and data["sample_rate_hz"] == 5000.0
+    code = main([
+        "export-controller", "--estimator", "difference", "--encoder-counts", "16384",
+        "--delay", "2", "--current-limit-a", "4", "--format", "json", "--out", str(out),
+    ])  # fmt: skip
+    assert code == 0
+    data = json.loads((out / "magsea_controller.json").read_text())
+    assert data["estimator"]["torque_rate"] == "difference" and data["delay_samples"] == 2
+    assert data["estimator"]["alpha"] > 0 and data["limits"]["peak_current_a"] == 4.0
+    assert not any("board measures" in n for n in data["info"]["notes"])
     assert main(["export-controller", "--preset", "nope", "--out", str(out)]) == 2

@@ -26,6 +26,16 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "current limits; thesis: Okken (2021)'s controller, sampled at --sample-rate-hz",
     )  # fmt: skip
     p.add_argument("--sample-rate-hz", type=float, help="loop rate in Hz (overrides the default)")
+    p.add_argument(
+        "--estimator", choices=("measured", "difference"),
+        help="torque rate: measured (an input of the step; the default) or a filtered "
+        "difference of the deflection",
+    )  # fmt: skip
+    p.add_argument("--encoder-counts", type=int, help="deflection counts per revolution")
+    p.add_argument("--delay", type=int, help="computation delay in samples (hardware: 1)")
+    p.add_argument(
+        "--current-limit-a", type=float, help="command limit in A (and the drivetrain's)"
+    )
     p.add_argument("--format", choices=("c", "json"), default="c", help="c (default) or json")
     p.add_argument(
         "--fixed-point", action="store_true", help="with --format c: also the fixed-point pair"
@@ -41,6 +51,9 @@ def cmd_export_controller(args: argparse.Namespace) -> int:
     ex = exported_for_design(
         args.preset, controller=args.controller, assumptions=args.assumptions,
         sample_rate_hz=args.sample_rate_hz,
+        options={"torque_rate_estimator": args.estimator, "delay_samples": args.delay,
+                 "encoder_counts_per_rev": args.encoder_counts,
+                 "current_limit_a": args.current_limit_a},
     )  # fmt: skip
     paths = write_controller(ex, args.out, fmt=args.format, fixed_point=args.fixed_point)
     info = ex.info

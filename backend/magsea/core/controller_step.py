@@ -732,6 +732,11 @@ def export_controller(
         "gear_ratio": p.gear_ratio,
         "notes": notes,
     }
+    if controller.torque_rate_estimator == "measured":
+        notes.append(
+            "the torque rate is an input the board measures; without such a measurement "
+            "export the difference estimator (torque_rate_estimator='difference')"
+        )
     if controller.load_cell_noise_nm:
         notes.append("the simulated load-cell noise is the sensor's, not part of the controller")
     meta.update(info or {})

@@ -182,6 +182,13 @@ class FirmwareIn(Weights):
         description="Loop rate in Hz (default: the assumptions'; thesis needs one).",
     )  # fmt: skip
     current_limit_a: float | None = Field(default=None, gt=0, le=1e4)
+    delay_samples: int | None = Field(default=None, ge=0, le=10)
+    torque_rate_estimator: Literal["measured", "difference"] | None = Field(
+        default=None,
+        description="measured: dtau/dt is an input of the step; difference: estimated from "
+        "the deflection (what a board without a torque-rate measurement needs).",
+    )
+    encoder_counts_per_rev: int | None = Field(default=None, ge=4, le=2**40)
     k_min_nm_per_rad: float | None = Field(default=None, ge=1e-3, le=1e6)
     k_max_nm_per_rad: float | None = Field(default=None, ge=1e-3, le=1e6)
     params: ActuatorParamsIn = Field(default_factory=ActuatorParamsIn)

@@ -101,6 +101,8 @@ def firmware_export(body: FirmwareIn) -> tuple[ExportedController, bytes | None]
     options = {
         "q1": body.q1, "q2": body.q2, "r": body.r, "current_limit_a": body.current_limit_a,
         "k_min_nm_per_rad": body.k_min_nm_per_rad, "k_max_nm_per_rad": body.k_max_nm_per_rad,
+        "delay_samples": body.delay_samples, "torque_rate_estimator": body.torque_rate_estimator,
+        "encoder_counts_per_rev": body.encoder_counts_per_rev,
     }  # fmt: skip
 
     def compute() -> tuple[ExportedController, bytes | None]:
