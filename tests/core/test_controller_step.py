@@ -122,6 +122,10 @@ def test_continuous_controller_and_bad_json_are_refused() -> None:
     bad["schedule"]["gains"] = [[1.0, 2.0]]
     with pytest.raises(ControlError, match="gains"):
         ExportedController.from_dict(bad)
+    bad = ex.to_dict()
+    bad["delay_samples"] = "one"
+    with pytest.raises(ControlError, match=r"delay_samples.*'one'"):
+        ExportedController.from_dict(bad)
     with pytest.raises(DataError, match="format"):
         ExportedController.from_dict({"format": "other"})
     assert math.isfinite(ex.current_limit_a()) is False

@@ -487,10 +487,9 @@ class ExportedController:
         est = _mapping(d.get("estimator"), "estimator")
         lim = _mapping(d.get("limits"), "limits")
         frac = sched.get("fraction")
-        delay = d.get("delay_samples")
         return cls(
             sample_rate_hz=_number(d, "sample_rate_hz", ""),
-            delay_samples=delay if isinstance(delay, int) else -1,
+            delay_samples=d.get("delay_samples"),  # type: ignore[arg-type]
             stiffness_grid_nm_per_rad=_array(sched, "stiffness_nm_per_rad", "schedule"),
             gains=_array(sched, "gains", "schedule"),
             stiffness_model=StiffnessModel.from_dict(d.get("stiffness_model")),  # type: ignore[arg-type]
