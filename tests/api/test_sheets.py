@@ -74,3 +74,26 @@ def test_pdf_without_chromium_is_a_503_that_says_so(
     body = check_error(client.get(f"/api/element/presets/{PHYSICS}/datasheet.pdf"), 503,
                        field="pdf")  # fmt: skip
     assert "Chromium is not installed" in body["message"]
+
+
+@pytest.mark.slow
+def test_a_stored_3d_check_of_the_same_design_is_on_its_sheet(
+    client: TestClient, wait_final: Callable
+) -> None:
+    preset = "okken2021-prototype"
+    before = client.get(f"/api/element/presets/{preset}/datasheet.html?assumptions=thesis").text
+    assert "Not computed for this sheet" in before
+    body = {"preset": preset, "deflection_rad": [0.1], "face_points": 4}
+    accepted = client.post("/api/element/verify", json=body).json()
+    assert wait_final(client, accepted["url"])["status"] == "done"
+    # a check of another design (a different set-back) is not this design's
+    other = {**body, "design": {"face_setback_m": 0.001}}
+    assert (
+        wait_final(client, client.post("/api/element/verify", json=other).json()["url"])["status"]
+        == "done"
+    )
+    text = client.get(f"/api/element/presets/{preset}/datasheet.html?assumptions=thesis").text
+    assert "Not computed for this sheet" not in text
+    assert "3-D model (every magnet)" in text and "4 face points" in text
+    ratio = client.get(accepted["url"]).json()["result"]["ratio_3d_to_slice"][0]
+    assert f'<td class="num">{ratio:.4g}</td>' in text
