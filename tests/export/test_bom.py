@@ -9,11 +9,12 @@ from numpy.testing import assert_allclose
 
 from magsea.cli import main
 from magsea.core.element import element_metrics
+from magsea.core.hub_geometry import HubGeometry, hub_bodies
 from magsea.core.layout import element_layout
 from magsea.core.presets import get_preset
 from magsea.core.tables import csv_rows
 from magsea.errors import InputError
-from magsea.export.bom import BOM_COLUMNS, ShaftInterface, SparePolicy, build_bom
+from magsea.export.bom import BOM_COLUMNS, Fasteners, SparePolicy, build_bom
 
 PHYSICS = "okken2021-prototype-physics"
 
@@ -104,13 +105,23 @@ def test_csv_reads_back_with_the_columns_and_assumptions(proto) -> None:
     assert "spares" in bom.to_dict()["spare_policy"]["text"]
 
 
-def test_fasteners_follow_the_shaft_interface(proto) -> None:
+def test_printed_parts_are_the_cad_solids_of_any_geometry(proto) -> None:
+    geometry = HubGeometry(motor_interface="flange", pocket_clearance_m=2e-4, bore_diameter_m=0.01)
+    bom = build_bom(proto, geometry=geometry)
+    bodies = {b.role: b for b in hub_bodies(proto, geometry).values()}
+    for role in ("motor", "output"):
+        assert bom.row(f"hub_{role}").volume_each_m3 == bodies[role].volume_m3
+    assert bom.to_dict()["geometry"] == geometry.to_dict()
+
+
+def test_fasteners_follow_the_shaft_interfaces(proto) -> None:
     default = build_bom(proto)  # keyed bore on the motor hub, flange on the output hub
     items = [r.item for r in default.rows]
-    assert default.row("flange_screw").quantity == 4
-    assert "M4" in default.row("flange_screw").size_mm  # 4.5 mm holes: M4 (ISO 273)
+    assert default.row("flange_screw").quantity == HubGeometry().flange_hole_count == 4
+    assert default.row("flange_screw").size_mm.startswith("M4 x ")  # 4.5 mm holes (ISO 273)
     assert "key" in items and "clamp_screw" not in items  # the shaft runs through the centre
-    both = build_bom(proto, shaft=ShaftInterface(motor_interface="flange", flange_hole_count=6,
+    assert any("pilot_diameter_m" in note for note in default.assumptions)  # 8 mm: no seat
+    both = build_bom(proto, geometry=HubGeometry(motor_interface="flange", flange_hole_count=6,
                                                  flange_hole_diameter_m=3.4e-3))  # fmt: skip
     assert both.row("flange_screw").quantity == both.row("flange_nut").quantity == 12
     assert both.row("flange_screw").size_mm.startswith("M3 x ")
@@ -119,16 +130,22 @@ def test_fasteners_follow_the_shaft_interface(proto) -> None:
     length = float(clamp.size_mm.split(" x ")[1])
     assert length >= 1e3 * element_metrics(proto).thickness_m - 5
     assert both.fastener_mass_estimate_kg > default.fastener_mass_estimate_kg > 0
+    # a key as long as the bore: the inner (motor) hub's plate and layer
+    body = hub_bodies(proto)["inner"]
+    key_len = float(default.row("key").size_mm.split(" x ")[2])
+    assert_allclose(key_len, 1e3 * (body.z_layer_m[1] - body.z_plate_m[0]), atol=0.5)
 
 
 @pytest.mark.parametrize(
-    ("field", "value"),
-    [("flange_hole_diameter_m", 0.002), ("flange_hole_count", 1), ("clamp_screw", "M7"),
-     ("motor_interface", "glue"), ("bore_diameter_m", -1.0)],
+    ("make", "field"),
+    [(lambda: Fasteners(clamp_screw="M7"), "clamp_screw"),
+     (lambda: Fasteners(mating_flange_thickness_m=-1.0), "mating_flange_thickness_m"),
+     (lambda: build_bom(get_preset(PHYSICS), geometry=HubGeometry(flange_hole_diameter_m=0.002)),
+      "flange_hole_diameter_m")],
 )  # fmt: skip
-def test_bad_shaft_inputs_name_the_field(field, value) -> None:
+def test_bad_fastener_inputs_name_the_field(make, field) -> None:
     with pytest.raises(InputError) as err:
-        ShaftInterface.from_dict({field: value})
+        make()
     assert err.value.field == field
 
 
@@ -143,8 +160,10 @@ def test_cli_bom_csv_and_errors(capsys) -> None:
     rows = csv_rows(capsys.readouterr().out, comments=True)
     magnet = dict(zip(BOM_COLUMNS, rows[1][1], strict=True))
     assert (magnet["item"], magnet["quantity"], magnet["order_quantity"]) == ("magnet", "12", "16")
-    assert main(["bom", "--shaft", "clamp_screw=M7"]) == 2
+    assert main(["bom", "--clamp-screw", "M7"]) == 2
     assert "clamp_screw" in capsys.readouterr().err
+    assert main(["bom", "--geometry", "motor_interface=flange", "--json"]) == 0
+    assert "clamp_screw" in capsys.readouterr().out
     assert main(["bom", "--preset", PHYSICS]) == 0
     out = capsys.readouterr().out
     assert "north face" in out and "element mass" in out

@@ -12,14 +12,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from magsea.cli.args import name_value_pairs, number
+from magsea.cli.cad import parse_geometry
 from magsea.cli.element import load_design
 from magsea.core.presets import DEFAULT_PRESET, PRESETS
-from magsea.errors import input_error
-
-#: Shaft-interface fields that are whole numbers or names (the rest are lengths in m).
-_SHAFT_INTS = ("flange_hole_count",)
-_SHAFT_NAMES = ("motor_interface", "output_interface", "clamp_screw")
 
 
 def _source(p: argparse.ArgumentParser) -> None:
@@ -34,10 +29,19 @@ def _source(p: argparse.ArgumentParser) -> None:
         help="override a design field, e.g. outer_radius_m=0.065 or free_travel_deg=12",
     )  # fmt: skip
     p.add_argument(
-        "--shaft", action="append", default=[], metavar="NAME=VALUE",
-        help="shaft interface of the fasteners, e.g. motor_interface=flange, "
-        "flange_hole_count=6, flange_hole_diameter_m=0.0034, bore_diameter_m=0.01, "
-        "clamp_screw=M5, mating_flange_thickness_m=0.004",
+        "--geometry", action="append", default=[], metavar="NAME=VALUE",
+        help="hub geometry, as for `magsea cad` (the fasteners follow its shaft interfaces): "
+        "motor_interface=bore_key|flange, output_interface, bore_diameter_mm, "
+        "key_width_mm, flange_hole_count, flange_hole_diameter_mm, flange_circle_radius_mm, "
+        "pilot_diameter_mm, pocket_clearance_mm, ...",
+    )  # fmt: skip
+    p.add_argument(
+        "--flange-thickness-mm", type=float, default=5.0,
+        help="motor or load flange the flange screws pass through (default 5)",
+    )  # fmt: skip
+    p.add_argument(
+        "--clamp-screw", default="M5",
+        help="thread of the central clamp screw when the centre is free (default M5)",
     )  # fmt: skip
     p.add_argument("--spare-fraction", type=float, default=0.10,
                    help="spare magnets as a fraction of the count (default 0.1)")  # fmt: skip
@@ -75,27 +79,18 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.set_defaults(func=cmd_datasheet)
 
 
-def _shaft(items: list[str]) -> Any:
-    from magsea.export.bom import ShaftInterface
+def _bom_inputs(args: argparse.Namespace) -> dict[str, Any]:
+    """``geometry``, ``fasteners`` and ``spares`` of :func:`magsea.export.bom.build_bom`."""
+    from magsea.core.hub_geometry import HubGeometry
+    from magsea.export.bom import Fasteners, SparePolicy
 
-    values: dict[str, Any] = {}
-    for name, text in name_value_pairs(items, "--shaft"):
-        if name in _SHAFT_NAMES:
-            values[name] = text
-        elif name in _SHAFT_INTS:
-            value = number(name, text)
-            if value != int(value):
-                raise input_error(name, "be a whole number", text)
-            values[name] = int(value)
-        else:
-            values[name] = number(name, text)
-    return ShaftInterface.from_dict(values)
-
-
-def _spares(args: argparse.Namespace) -> Any:
-    from magsea.export.bom import SparePolicy
-
-    return SparePolicy(fraction=args.spare_fraction, minimum=args.spare_minimum)
+    return {
+        "geometry": HubGeometry.from_dict(parse_geometry(args.geometry)),
+        "fasteners": Fasteners(
+            mating_flange_thickness_m=args.flange_thickness_mm * 1e-3, clamp_screw=args.clamp_screw
+        ),
+        "spares": SparePolicy(fraction=args.spare_fraction, minimum=args.spare_minimum),
+    }
 
 
 def _name(args: argparse.Namespace) -> tuple[str, str | None]:
@@ -119,7 +114,7 @@ def cmd_bom(args: argparse.Namespace) -> int:
     """Print the bill of materials."""
     from magsea.export.bom import build_bom
 
-    bom = build_bom(load_design(args), shaft=_shaft(args.shaft), spares=_spares(args))
+    bom = build_bom(load_design(args), **_bom_inputs(args))
     if args.csv:
         _write(bom.to_csv(), args.out)
         return 0
@@ -173,8 +168,8 @@ def cmd_datasheet(args: argparse.Namespace) -> int:
     if args.set:
         source += " with " + ", ".join(args.set)
     data = datasheet_data(
-        design, name=name, preset=preset, options=options, shaft=_shaft(args.shaft),
-        spares=_spares(args), verification=verification, source=source,
+        design, name=name, preset=preset, options=options, verification=verification,
+        source=source, **_bom_inputs(args),
     )  # fmt: skip
     files = write_datasheet(data, Path(args.out), pdf=args.pdf)
     print(f"wrote {files.html} ({files.html.stat().st_size / 1e6:.1f} MB, self-contained)")

@@ -8,14 +8,17 @@ Every figure comes from the core's model of the design (:mod:`magsea.core.elemen
   element_layout` at rest, said the way it is assembled (which face is north). The order
   quantity adds spares by a stated policy (:class:`SparePolicy`).
 - Printed parts: the two hubs, ``hub_motor`` (the hub ``design.motor_side_hub`` names)
-  and ``hub_output``, with the solid volume of the element model, the material density
-  and the fill fraction (infill and walls) the design states; mass = volume x density x
-  fill, the same as the metrics' hub mass.
-- Fasteners: from the shaft interface (:class:`ShaftInterface`, defaults after the
-  prototype of Okken (2021), ch. III-A: a central flanged bearing, one clamp bolt into an
-  embedded nut, M3 nuts epoxied into both hubs to attach motor and load). Lengths are
-  rounded up to the ISO 4762 series; masses are estimates (steel, stated below), reported
-  beside the design's own ``hardware_mass_kg``, which is what the metrics count.
+  and ``hub_output``, with the solid volume of the hubs the CAD export builds
+  (:func:`magsea.core.hub_geometry.hub_bodies`, which the metrics integrate too), the
+  material density and the fill fraction (infill and walls) the design states; mass =
+  volume x density x fill, the metrics' hub mass for the default geometry.
+- Fasteners: from the hubs' shaft interfaces (:class:`magsea.core.hub_geometry.
+  HubGeometry`: a keyed bore, or flange holes on a bolt circle) and :class:`Fasteners`,
+  after the prototype of Okken (2021), ch. III-A (a central flanged bearing, one clamp
+  bolt into an embedded nut, nuts epoxied into the hubs to attach motor and load).
+  Lengths are rounded up to the ISO 4762 series; masses are estimates (steel, stated
+  below), reported beside the design's own ``hardware_mass_kg``, which is what the
+  metrics count.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from magsea.core.element import (
     bill_of_materials,
 )
 from magsea.core.encoding import plain
+from magsea.core.hub_geometry import HubBody, HubGeometry, hub_bodies
 from magsea.core.layout import MagnetPose, element_layout
 from magsea.core.presets import CF_NYLON_DENSITY_KG_PER_M3
 from magsea.errors import input_error
@@ -43,7 +47,7 @@ __all__ = [
     "BOM_COLUMNS",
     "BillOfMaterials",
     "BomRow",
-    "ShaftInterface",
+    "Fasteners",
     "SparePolicy",
     "bom_csv",
     "build_bom",
@@ -119,83 +123,37 @@ class SparePolicy:
 
 
 @dataclass(frozen=True)
-class ShaftInterface:
-    """How motor and load attach to the two hubs, and how the hubs are held together.
+class Fasteners:
+    """What the hub geometry does not fix about the fasteners.
 
-    The shaft-interface fields carry the names and defaults of the CAD export's hub
-    geometry (a bore with a keyway on the motor-side hub, a pilot bore with holes on a
-    bolt circle on the output hub); the rest are what the geometry does not fix. Where
-    Okken (2021), ch. III-A, describes the prototype, the defaults follow it: a flanged
-    bearing in the centre, one clamp screw through the upper half into a nut embedded in
-    the lower half, nuts epoxied into the flange holes so a load flange bolts on.
+    The shaft interfaces themselves (bore and keyway, flange holes on a bolt circle, the
+    centre bore) are those of :class:`magsea.core.hub_geometry.HubGeometry`, the one
+    definition the CAD solids, the metrics and this BOM share.
 
     Parameters
     ----------
-    motor_interface, output_interface : {"bore_key", "flange"}
-        Interface of the motor-side hub and of the output hub.
-    bore_diameter_m, key_width_m, key_depth_m : float
-        A ``bore_key`` interface: the shaft bore and its keyway (width, depth beyond the
-        bore; width 0 for a plain bore), m.
-    flange_hole_count, flange_hole_diameter_m, flange_circle_radius_m : int, float, float
-        A ``flange`` interface: clearance holes on a bolt circle (4.5 mm: M4, ISO 273).
-    pilot_diameter_m : float
-        The flange hub's centre bore (a pilot or bearing seat), m; 0 for none.
     mating_flange_thickness_m : float
-        Thickness of the load flange the screws pass through, m.
+        Thickness of the motor or load flange the flange screws pass through, m.
     clamp_screw : str
-        Thread of the central clamp screw (``M2.5`` .. ``M8``), used when neither hub has
-        a keyed bore (the centre is free, as in the prototype).
+        Thread of the central clamp screw of Okken (2021), ch. III-A (``M2.5`` .. ``M8``),
+        used when neither hub has a keyed bore (the centre is free).
     """
 
-    motor_interface: Literal["bore_key", "flange"] = "bore_key"
-    output_interface: Literal["bore_key", "flange"] = "flange"
-    bore_diameter_m: float = 8e-3
-    key_width_m: float = 3e-3
-    key_depth_m: float = 1.4e-3
-    flange_hole_count: int = 4
-    flange_hole_diameter_m: float = 4.5e-3
-    flange_circle_radius_m: float = 12e-3
-    pilot_diameter_m: float = 8e-3
     mating_flange_thickness_m: float = 5e-3
     clamp_screw: str = "M5"
 
     def __post_init__(self) -> None:
-        for name in ("motor_interface", "output_interface"):
-            if getattr(self, name) not in ("bore_key", "flange"):
-                raise input_error(name, "be 'bore_key' or 'flange'", getattr(self, name),
-                                  allowed="bore_key, flange")  # fmt: skip
-        for name in ("bore_diameter_m", "flange_hole_diameter_m", "flange_circle_radius_m",
-                     "mating_flange_thickness_m"):  # fmt: skip
-            value = getattr(self, name)
-            if not (_is_number(value) and 0 < value < 0.5):
-                raise input_error(name, "lie in (0, 0.5) m", value, allowed="(0, 0.5)")
-        for name in ("key_width_m", "key_depth_m", "pilot_diameter_m"):
-            value = getattr(self, name)
-            if not (_is_number(value) and 0 <= value < 0.5):
-                raise input_error(name, "lie in [0, 0.5) m", value, allowed="[0, 0.5)")
-        count = self.flange_hole_count
-        if isinstance(count, bool) or not isinstance(count, int) or not 2 <= count <= 24:
-            raise input_error("flange_hole_count", "be a whole number in [2, 24]", count,
-                              allowed="[2, 24]")  # fmt: skip
+        value = self.mating_flange_thickness_m
+        if not (_is_number(value) and 0 < value < 0.5):
+            raise input_error("mating_flange_thickness_m", "lie in (0, 0.5) m", value,
+                              allowed="(0, 0.5)")  # fmt: skip
         if self.clamp_screw not in METRIC_SIZES_MM:
             raise input_error("clamp_screw", f"be one of {', '.join(METRIC_SIZES_MM)}",
                               self.clamp_screw, allowed=", ".join(METRIC_SIZES_MM))  # fmt: skip
-        flange_screw(self.flange_hole_diameter_m)  # a hole that fits a standard screw
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict."""
         return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any] | None) -> ShaftInterface:
-        """Build from :meth:`to_dict` output or a subset of it (unknown keys are an error)."""
-        data = dict(data or {})
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise input_error("shaft", f"have only the fields {', '.join(sorted(names))}",
-                              unknown[0])  # fmt: skip
-        return cls(**data)
 
 
 def _is_number(value: Any) -> bool:
@@ -265,7 +223,9 @@ class BillOfMaterials:
         The design's ``hardware_mass_kg``, which the metrics' element mass includes.
     element_mass_kg : float
         Magnets + printed parts + ``hardware_mass_kg`` (= the metrics' element mass).
-    shaft : ShaftInterface
+    geometry : HubGeometry
+        The hubs' clearances and shaft interfaces.
+    fasteners : Fasteners
     spare_policy : SparePolicy
     """
 
@@ -277,7 +237,8 @@ class BillOfMaterials:
     fastener_mass_estimate_kg: float
     hardware_mass_kg: float
     element_mass_kg: float
-    shaft: ShaftInterface
+    geometry: HubGeometry
+    fasteners: Fasteners
     spare_policy: SparePolicy = field(default_factory=SparePolicy)
 
     def row(self, item: str) -> BomRow:
@@ -299,7 +260,8 @@ class BillOfMaterials:
                 "fastener_mass_estimate_kg": self.fastener_mass_estimate_kg,
                 "hardware_mass_kg": self.hardware_mass_kg,
                 "element_mass_kg": self.element_mass_kg,
-                "shaft": self.shaft.to_dict(),
+                "geometry": self.geometry.to_dict(),
+                "fasteners": self.fasteners.to_dict(),
                 "spare_policy": dataclasses.asdict(self.spare_policy)
                 | {"text": self.spare_policy.text},
             }
@@ -432,29 +394,31 @@ def _nut_mass_kg(size: str) -> float:
 
 
 def _fastener_rows(
-    design: ElementDesign, shaft: ShaftInterface, notes: list[str]
-) -> tuple[list[BomRow], float]:
+    design: ElementDesign, geometry: HubGeometry, fasteners: Fasteners,
+    bodies: dict[str, HubBody], notes: list[str],
+) -> tuple[list[BomRow], float]:  # fmt: skip
     rows: list[BomRow] = []
     mass = 0.0
-    plate_mm = 0.5 * design.axial_margin_m * 1e3  # each hub's end plate (the element model)
+    by_role = {b.role: b for b in bodies.values()}
+    flanges = [b for b in by_role.values() if b.interface == "flange"]
+    keyed = [b for b in by_role.values() if b.interface == "bore_key"]
     thickness_mm = (design.magnet_height_m * design.thickness_scale + design.axial_margin_m) * 1e3
-    hubs = {"motor": shaft.motor_interface, "output": shaft.output_interface}
-    flanges = [role for role, kind in hubs.items() if kind == "flange"]
-    keyed = [role for role, kind in hubs.items() if kind == "bore_key"]
     if flanges:
-        size = flange_screw(shaft.flange_hole_diameter_m)
+        size = flange_screw(geometry.flange_hole_diameter_m)
         d, _, nut_h, _, _ = METRIC_SIZES_MM[size]
-        need = shaft.mating_flange_thickness_m * 1e3 + min(plate_mm, 1.5 * d + nut_h)
+        # the holes run through the flange hub's end plate; the nut sits at its far side
+        plate_mm = min(1e3 * (b.z_plate_m[1] - b.z_plate_m[0]) for b in flanges)
+        need = fasteners.mating_flange_thickness_m * 1e3 + min(plate_mm, 1.5 * d + nut_h)
         length = _screw_length_mm(need)
-        count = len(flanges) * shaft.flange_hole_count
+        count = len(flanges) * geometry.flange_hole_count
         each = _screw_mass_kg(size, length)
-        where = " and ".join(f"hub_{r}" for r in flanges)
+        where = " and ".join(f"hub_{b.role}" for b in flanges)
         rows.append(BomRow(
             "flange_screw", "fastener", f"socket head cap screw ISO 4762 {size} x {length}",
             count, count, f"{size} x {length}", "steel 8.8", each, each * count, None,
-            f"{shaft.flange_hole_count} per flange hub ({where}) in "
-            f"{shaft.flange_hole_diameter_m * 1e3:g} mm holes on a "
-            f"{2 * shaft.flange_circle_radius_m * 1e3:.4g} mm bolt circle",
+            f"{geometry.flange_hole_count} per flange hub ({where}) in "
+            f"{geometry.flange_hole_diameter_m * 1e3:g} mm holes on a "
+            f"{2 * geometry.flange_circle_radius_m * 1e3:.4g} mm bolt circle",
         ))  # fmt: skip
         nut = _nut_mass_kg(size)
         rows.append(BomRow(
@@ -464,33 +428,34 @@ def _fastener_rows(
         ))  # fmt: skip
         mass += count * (each + nut)
         notes.append(
-            f"Flange screws: thread from the {shaft.flange_hole_diameter_m * 1e3:g} mm "
+            f"Flange screws: thread from the {geometry.flange_hole_diameter_m * 1e3:g} mm "
             f"clearance holes (ISO 273 medium: {size}); length = load flange "
-            f"{shaft.mating_flange_thickness_m * 1e3:g} mm + engagement min(end plate "
+            f"{fasteners.mating_flange_thickness_m * 1e3:g} mm + engagement min(end plate "
             f"{plate_mm:.4g} mm, 1.5 d + nut height) = {need:.3g} mm, rounded up to the ISO "
             f"4762 series ({length} mm)."
         )
-    if keyed and shaft.key_width_m > 0 and shaft.key_depth_m > 0:
-        kw = shaft.key_width_m * 1e3
-        kh = 2.0 * shaft.key_depth_m * 1e3  # as deep in the shaft as in the hub
-        key_len = plate_mm + design.magnet_height_m * design.thickness_scale * 1e3
-        key_mass = kw * kh * key_len * 1e-9 * STEEL_DENSITY_KG_PER_M3
-        count = len(keyed)
-        rows.append(BomRow(
-            "key", "fastener", f"parallel key DIN 6885 A {kw:g} x {kh:.3g} x {key_len:.0f} "
-            "(cut to length)", count, count, f"{kw:g} x {kh:.3g} x {key_len:.0f}", "steel C45",
-            key_mass, count * key_mass, None,
-            f"in the {shaft.bore_diameter_m * 1e3:g} mm bore of "
-            + " and ".join(f"hub_{r}" for r in keyed),
-        ))  # fmt: skip
-        mass += count * key_mass
-        notes.append(
-            f"Key: width of the keyway ({kw:g} mm), height twice its depth beyond the bore "
-            f"({kh:.3g} mm, half in the shaft), length the hub's bore ({key_len:.4g} mm); "
-            "check against DIN 6885 for the shaft you use."
-        )
+    if keyed and geometry.key_width_m > 0 and geometry.key_depth_m > 0:
+        kw = geometry.key_width_m * 1e3
+        kh = 2.0 * geometry.key_depth_m * 1e3  # as deep in the shaft as in the hub
+        for body in keyed:
+            # the bore runs through the hub's plate and, for the inner hub, its layer part
+            top = body.z_layer_m[1] if body.hub == "inner" else body.z_plate_m[1]
+            key_len = 1e3 * (top - body.z_plate_m[0])
+            key_mass = kw * kh * key_len * 1e-9 * STEEL_DENSITY_KG_PER_M3
+            rows.append(BomRow(
+                "key", "fastener", f"parallel key DIN 6885 A {kw:g} x {kh:.3g} x {key_len:.0f} "
+                "(cut to length)", 1, 1, f"{kw:g} x {kh:.3g} x {key_len:.0f}", "steel C45",
+                key_mass, key_mass, None,
+                f"in the {geometry.bore_diameter_m * 1e3:g} mm bore of hub_{body.role}",
+            ))  # fmt: skip
+            mass += key_mass
+            notes.append(
+                f"Key: width of the keyway ({kw:g} mm), height twice its depth beyond the bore "
+                f"({kh:.3g} mm, half in the shaft), length the hub's bore ({key_len:.4g} mm); "
+                "check against DIN 6885 for the shaft you use."
+            )
     if not keyed:  # the centre is free: the prototype's clamp screw (Okken (2021), ch. III-A)
-        clamp = shaft.clamp_screw
+        clamp = fasteners.clamp_screw
         _, _, clamp_nut_h, _, _ = METRIC_SIZES_MM[clamp]
         length = _screw_length_mm(thickness_mm - 0.5 * clamp_nut_h)
         each = _screw_mass_kg(clamp, length)
@@ -510,14 +475,14 @@ def _fastener_rows(
             f"Clamp screw: length about the element thickness {thickness_mm:.4g} mm less half "
             f"a nut, rounded up to the ISO 4762 series ({length} mm)."
         )
-        shaft_d = shaft.pilot_diameter_m or shaft.bore_diameter_m
-        carried = "the clamp screw"
+        shaft_d = METRIC_SIZES_MM[clamp][0] * 1e-3
+        carried = f"the {clamp} clamp screw"
     else:
         notes.append(
             "No clamp screw: the motor shaft runs through the keyed bore at the centre; hold "
             "the hubs axially on the shaft (a retaining ring or a shaft-end screw, not listed)."
         )
-        shaft_d = shaft.bore_diameter_m
+        shaft_d = geometry.bore_diameter_m
         carried = "the motor shaft"
     bore = shaft_d * 1e3
     outer = max(2.0 * bore, bore + 8.0)
@@ -531,11 +496,11 @@ def _fastener_rows(
         "(2021), ch. III-A); outer diameter and width typical: choose the part and its seat",
     ))  # fmt: skip
     mass += bearing_mass
-    if shaft.output_interface == "flange" and 0 < shaft.pilot_diameter_m < outer * 1e-3:
+    if flanges and keyed and geometry.pilot_diameter_m < outer * 1e-3:
         notes.append(
-            f"The flange hub's centre bore ({shaft.pilot_diameter_m * 1e3:g} mm) is smaller "
-            f"than a bearing for a {bore:g} mm shaft (about {outer:g} mm outside): widen "
-            "pilot_diameter_m to the bearing chosen, or carry the hubs another way."
+            f"The flange hub's centre bore (pilot_diameter_m = {geometry.pilot_diameter_m * 1e3:g}"
+            f" mm) is no seat for a bearing on a {bore:g} mm shaft (about {outer:g} mm outside):"
+            " widen it to the bearing chosen, or carry the hubs another way."
         )
     rows.append(BomRow(
         "epoxy", "consumable", "two-part epoxy for the embedded nuts (and magnets, if glued)",
@@ -552,7 +517,8 @@ def _fastener_rows(
 def build_bom(
     design: ElementDesign,
     *,
-    shaft: ShaftInterface | None = None,
+    geometry: HubGeometry | None = None,
+    fasteners: Fasteners | None = None,
     spares: SparePolicy | None = None,
 ) -> BillOfMaterials:
     """The bill of materials of a design.
@@ -561,8 +527,11 @@ def build_bom(
     ----------
     design : ElementDesign
         The element.
-    shaft : ShaftInterface, optional
-        Bore, attachment holes and clamp screw (defaults: :class:`ShaftInterface`).
+    geometry : HubGeometry, optional
+        Clearances and shaft interfaces of the printed hubs (the CAD export's; defaults
+        when omitted, which is what the metrics integrate).
+    fasteners : Fasteners, optional
+        Load flange thickness and clamp screw (defaults: :class:`Fasteners`).
     spares : SparePolicy, optional
         Spare magnets to order (default 10 %, at least 2).
 
@@ -578,7 +547,8 @@ def build_bom(
     >>> m.quantity, m.order_quantity, m.size_mm
     (12, 14, '12 x 30 x 12')
     """
-    shaft = shaft or ShaftInterface()
+    geometry = geometry or HubGeometry()
+    fasteners = fasteners or Fasteners()
     spares = spares or SparePolicy()
     core = bill_of_materials(design)
     count = int(core["magnet_count"])
@@ -618,30 +588,32 @@ def build_bom(
     ]  # fmt: skip
     density, fill = design.hub_density_kg_per_m3, design.hub_fill_fraction
     material = _material(density)
-    volumes = {"inner": core["hub_volume_inner_m3"], "outer": core["hub_volume_outer_m3"]}
-    motor = design.motor_side_hub
-    other = "outer" if motor == "inner" else "inner"
+    bodies = hub_bodies(design, geometry)
     ro = design.outer_radius_m + design.rim_width_m
-    thickness = 0.5 * design.axial_margin_m + design.magnet_height_m * design.thickness_scale
     printed = 0.0
-    for item, hub, role in (("hub_motor", motor, "motor"), ("hub_output", other, "load")):
-        volume = float(volumes[hub])
+    for body in sorted(bodies.values(), key=lambda b: b.role != "motor"):
+        volume = body.volume_m3
         mass = volume * density * fill
         printed += mass
+        height = max(body.z_plate_m[1], body.z_layer_m[1]) - min(body.z_plate_m[0],
+                                                                  body.z_layer_m[0])  # fmt: skip
+        side = "motor" if body.role == "motor" else "load"
         rows.append(BomRow(
-            item, "printed part", f"{hub} hub (the {role} side), printed", 1, 1,
-            f"D{2 * ro * 1e3:.4g} x {thickness * 1e3:.4g}", material, mass, mass, volume,
-            f"solid volume x {density:g} kg/m^3 x fill {fill:g}",
+            f"hub_{body.role}", "printed part",
+            f"{body.hub} hub (the {side} side, {body.interface.replace('_', ' + ')}), printed",
+            1, 1, f"D{2 * ro * 1e3:.4g} x {height * 1e3:.4g}", material, mass, mass, volume,
+            f"solid volume x {density:g} kg/m^3 x fill {fill:g}; the CAD export's hub_"
+            f"{body.role}.stl",
         ))  # fmt: skip
     notes.append(
-        f"Printed parts: solid volume of the element model (end plate of half the axial "
-        f"margin, core or rim, arms less the magnet pockets; bores, witness holes and "
-        f"fillets not modelled) x density {density:g} kg/m^3 ({material}) x effective fill "
-        f"{fill:g} (walls and infill; 0.4 is about 3 perimeters, 4 top/bottom layers and 20 % "
-        "infill on these sections)."
+        f"Printed parts: solid volume of the hubs as the CAD export builds them "
+        f"(magsea.core.hub_geometry: pockets with {geometry.pocket_clearance_m * 1e3:g} mm "
+        f"clearance, running clearances, the shaft interfaces) x density {density:g} kg/m^3 "
+        f"({material}) x effective fill {fill:g} (walls and infill; 0.4 is about 3 "
+        "perimeters, 4 top/bottom layers and 20 % infill on these sections)."
     )
-    fasteners, fastener_mass = _fastener_rows(design, shaft, notes)
-    rows.extend(fasteners)
+    hardware, fastener_mass = _fastener_rows(design, geometry, fasteners, bodies, notes)
+    rows.extend(hardware)
     magnet_mass = float(core["magnet_mass_kg"])
     return BillOfMaterials(
         rows=tuple(rows),
@@ -652,6 +624,7 @@ def build_bom(
         fastener_mass_estimate_kg=fastener_mass,
         hardware_mass_kg=design.hardware_mass_kg,
         element_mass_kg=magnet_mass + printed + design.hardware_mass_kg,
-        shaft=shaft,
+        geometry=geometry,
+        fasteners=fasteners,
         spare_policy=spares,
     )

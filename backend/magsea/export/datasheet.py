@@ -51,7 +51,7 @@ from magsea.core.report import element_report
 from magsea.core.requirements import THESIS_TABLE_2_2, RequirementSet
 from magsea.core.simulate import Scenario, simulate
 from magsea.errors import MagseaError, input_error
-from magsea.export.bom import ShaftInterface, SparePolicy, bom_csv, build_bom
+from magsea.export.bom import Fasteners, SparePolicy, bom_csv, build_bom
 
 __all__ = [
     "DatasheetOptions",
@@ -143,7 +143,8 @@ def datasheet_data(
     preset: str | None = None,
     options: DatasheetOptions | None = None,
     requirements: RequirementSet = THESIS_TABLE_2_2,
-    shaft: ShaftInterface | None = None,
+    geometry: Any = None,
+    fasteners: Fasteners | None = None,
     spares: SparePolicy | None = None,
     verification: dict[str, Any] | None = None,
     source: str = "",
@@ -162,8 +163,9 @@ def datasheet_data(
         Assumption set, simulated scenarios, curve points.
     requirements : RequirementSet, optional
         What the verdicts check (default Okken (2021) Table 2.2).
-    shaft, spares : optional
-        Bill-of-materials inputs (:func:`magsea.export.bom.build_bom`).
+    geometry, fasteners, spares : optional
+        Bill-of-materials inputs (:func:`magsea.export.bom.build_bom`): the hubs'
+        :class:`~magsea.core.hub_geometry.HubGeometry`, the fastener choices, the spares.
     verification : dict, optional
         A 3-D check of this design (:meth:`VerificationReport.to_dict`), when computed.
     source : str, optional
@@ -211,7 +213,7 @@ def datasheet_data(
     tracking_result = simulate(plant, controller, tracking, warn=False)
     keep = ("time_s", "torque_nm", "reference_nm", "current_a", "stiffness_nm_per_rad",
             "deflection_rad")  # fmt: skip
-    bom = build_bom(design, shaft=shaft, spares=spares)
+    bom = build_bom(design, geometry=geometry, fasteners=fasteners, spares=spares)
     data = {
         "title": f"magsea datasheet: {name}",
         "name": name,
@@ -558,8 +560,10 @@ def _inputs_rows(data: dict[str, Any]) -> list[list[Any]]:
             [f"{which} scenario", "integrator step dt_s", data["simulations"][which]["dt_s"]]
         )
     b = data["bom"]
-    for key, value in b["shaft"].items():
-        rows.append(["shaft interface", key, value])
+    for key, value in b["geometry"].items():
+        rows.append(["hub geometry", key, value])
+    for key, value in b["fasteners"].items():
+        rows.append(["fasteners", key, value])
     rows.append(["spare magnets", "policy", b["spare_policy"]["text"]])
     for name, version in data["versions"].items():
         rows.append(["software", name, version])
