@@ -20,7 +20,12 @@ from tests.conftest import require_optional
 
 from magsea.cli import main
 from magsea.core.assumptions import assumption_set
-from magsea.core.controller_step import ExportedController, export_controller, sampled_inputs
+from magsea.core.controller_step import (
+    ExportedController,
+    SampledInputs,
+    export_controller,
+    sampled_inputs,
+)
 from magsea.core.simulate import parse_scenario, simulate
 from magsea.export.firmware import (
     c_sources,
@@ -128,3 +133,26 @@ def test_cli_export_controller(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert data["estimator"]["alpha"] > 0 and data["limits"]["peak_current_a"] == 4.0
     assert not any("board measures" in n for n in data["info"]["notes"])
     assert main(["export-controller", "--preset", "nope", "--out", str(out)]) == 2
+
+
+def test_fixed_point_saturates_instead_of_wrapping(tmp_path: Path) -> None:
+    """A command beyond the Q11.20 range (2048 A) saturates there; a limit clamps first."""
+    gcc = require_optional("gcc", "MAGSEA_REQUIRE_CC")
+    n = 6
+    ref = np.array([0.0, 500.0, 500.0, -500.0, -500.0, 0.0])  # N_FF 500 Nm ~ 5000 A
+    inputs = SampledInputs(np.arange(n) * 1e-4, ref, np.zeros(n), np.zeros(n), np.zeros(n),
+                           np.zeros(n, dtype=bool), 0.0, np.zeros(n))  # fmt: skip
+    free = exported_for_design("okken2021-prototype", controller="lqr:30", assumptions="thesis",
+                               sample_rate_hz=1e4)  # fmt: skip
+    py = free.run(**inputs.as_kwargs()).current_a
+    assert np.max(np.abs(py)) > 4000.0
+    fx = replay(free, inputs, tmp_path / "free", fixed_point=True, compiler=gcc)
+    top = (2**31 - 1) / 2**20
+    np.testing.assert_allclose(fx, np.clip(py, -top - 1e-6, top), rtol=1e-5, atol=1e-4)
+    limited = exported_for_design("okken2021-prototype", controller="lqr:30",
+                                  assumptions="thesis", sample_rate_hz=1e4,
+                                  options={"current_limit_a": 10.0})  # fmt: skip
+    fx = replay(limited, inputs, tmp_path / "limited", fixed_point=True, compiler=gcc)
+    c = replay(limited, inputs, tmp_path / "limited", compiler=gcc)
+    assert fx.tolist() == pytest.approx([0.0, 10.0, 10.0, -10.0, -10.0, 0.0], abs=1e-6)
+    assert c.tolist() == pytest.approx([0.0, 10.0, 10.0, -10.0, -10.0, 0.0], abs=1e-6)
