@@ -4,6 +4,7 @@
 import "./layout.js";
 import { ApiError, api, clearErrors, debounce, download, showError } from "./api.js";
 import { baseLayout, COLORS, draw, line, placeholder, points, toDeg } from "./plots.js";
+import { setupCad } from "./cad.js";
 import { designOptions, inlineCurve } from "./designs.js";
 import { waitForJob } from "./jobs.js";
 import { gradeOptions } from "./meta.js";
@@ -1043,6 +1044,7 @@ async function loadDatasets() {
 }
 
 async function start() {
+  setupCad(designSource);
   placeholder("torque-plot", "loading…");
   placeholder("stiffness-plot", "loading…");
   placeholder("force-plot", "loading…");

@@ -31,6 +31,7 @@ from magsea.api.errors import CatchUnexpected, error_body, install_error_handler
 from magsea.api.jobs import JobManager
 from magsea.api.routes import (
     bench,
+    cad,
     control,
     controllers,
     designs,
@@ -71,6 +72,7 @@ ROUTE_MODULES: tuple[ModuleType, ...] = (
     verify,
     designs,
     sheets,
+    cad,
     requirement_sets,
     sweeps,
     optimisations,

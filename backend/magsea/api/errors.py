@@ -28,6 +28,7 @@ from magsea.errors import (
     InputError,
     JobCancelled,
     MagseaError,
+    MissingExtraError,
     NotFoundError,
 )
 
@@ -42,6 +43,7 @@ ERROR_MAP: tuple[tuple[type[MagseaError], int, str], ...] = (
     (NotFoundError, 404, "not_found"),
     (ConflictError, 409, "conflict"),
     (DeviceError, 503, "device_error"),
+    (MissingExtraError, 503, "missing_extra"),
     (JobCancelled, 409, "cancelled"),
 )
 

@@ -57,11 +57,25 @@ POCKET_TOL_M = 1e-6
 #: Tolerance of the contact check (distances), m; volumes are compared with its cube.
 CONTACT_TOL_M = 1e-6
 ROLES = ("motor", "output")
+#: What the studio says when the CAD extra is missing.
+CAD_MISSING_MESSAGE = (
+    "CAD export needs the optional extra magsea[cad] (build123d on OpenCascade); "
+    "install it with: pip install 'magsea[cad]'"
+)
 
 
 def cad_available() -> bool:
     """Whether the CAD extra (build123d) is installed, without importing it."""
-    return importlib.util.find_spec("build123d") is not None
+    try:
+        return importlib.util.find_spec("build123d") is not None
+    except (ImportError, ValueError):  # a module entry of None: blocked on purpose
+        return False
+
+
+def require_cad() -> None:
+    """Raise :class:`~magsea.errors.MissingExtraError` (naming ``magsea[cad]``) when the
+    CAD extra is not installed."""
+    _bd()
 
 
 def _bd() -> Any:
@@ -69,10 +83,7 @@ def _bd() -> Any:
     try:
         import build123d
     except ImportError as exc:
-        msg = (
-            "CAD export needs the optional extra magsea[cad] (build123d on OpenCascade); "
-            f"install it with: pip install 'magsea[cad]' ({exc})."
-        )
+        msg = f"{CAD_MISSING_MESSAGE} ({exc})."
         raise MissingExtraError(msg, field="cad", value="magsea[cad]") from None
     return build123d
 

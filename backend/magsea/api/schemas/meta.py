@@ -60,6 +60,13 @@ class ComputeEngine(BaseModel):
     scheduler: str | None = Field(description="dask, external: the scheduler's address.")
 
 
+class Extras(BaseModel):
+    """Optional parts of magsea (pip extras) and whether this server has them."""
+
+    cad: bool = Field(description="magsea[cad] (build123d): /api/cad and the 3-D preview.")
+    cad_message: str | None = Field(description="Why CAD is unavailable, when it is not.")
+
+
 class Meta(BaseModel):
     """What the pages read instead of keeping their own copies."""
 
@@ -70,3 +77,4 @@ class Meta(BaseModel):
     study: Study
     calibration: Calibration
     compute: ComputeEngine
+    extras: Extras

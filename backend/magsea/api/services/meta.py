@@ -3,13 +3,22 @@
 from __future__ import annotations
 
 from magsea import __version__
-from magsea.api.schemas.meta import Calibration, ComputeEngine, Labelled, Limits, Meta, Study
+from magsea.api.schemas.meta import (
+    Calibration,
+    ComputeEngine,
+    Extras,
+    Labelled,
+    Limits,
+    Meta,
+    Study,
+)
 from magsea.bench.calibration import MIN_SPAN_COUNTS, STANDARD_GRAVITY_M_PER_S2
 from magsea.bench.capture import CAPTURE_MODES, WINDOW_RANGE_S
 from magsea.compute.engines import Compute
 from magsea.config import Settings
 from magsea.core.paper import PaperConfig
 from magsea.db.models import FINAL_STATUSES, JOB_STATUSES
+from magsea.export.cad import CAD_MISSING_MESSAGE, cad_available
 
 
 def study_labels(low_k: float, high_k: float) -> tuple[list[Labelled], list[Labelled]]:
@@ -53,4 +62,7 @@ def meta(settings: Settings, compute: Compute) -> Meta:
             capture_window_range_s=WINDOW_RANGE_S,
         ),
         compute=ComputeEngine(**compute.describe()),
+        extras=Extras(
+            cad=cad_available(), cad_message=None if cad_available() else CAD_MISSING_MESSAGE
+        ),
     )
