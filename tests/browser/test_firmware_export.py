@@ -12,6 +12,7 @@ import pytest
 pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
 
 
+@pytest.mark.slow
 def test_export_for_firmware_downloads_the_controller(page, console) -> None:
     console.allow(r"status of 422")
     page.goto("/control.html")

@@ -59,6 +59,7 @@ CASES = {
 }  # fmt: skip
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES))
 def test_c_step_matches_the_python_controller(case: str, tmp_path: Path) -> None:
     gcc = require_optional("gcc", "MAGSEA_REQUIRE_CC")
