@@ -1057,6 +1057,14 @@ async function start() {
   const params = new URLSearchParams(location.search);
   const wantedPreset = params.get("preset") ? `preset:${params.get("preset")}` : null;
   await loadDesignList(params.get("id") || wantedPreset);
+  if (params.get("optimisation") && params.get("design")) {
+    try {
+      await openOptimisationDesign(Number(params.get("optimisation")), Number(params.get("design")));
+      return;
+    } catch (err) {
+      showError(err, form);
+    }
+  }
   if (params.get("sweep") && params.get("row")) {
     try {
       await openSweepRow(Number(params.get("sweep")), Number(params.get("row")));
@@ -1067,6 +1075,16 @@ async function start() {
   }
   const preset = wantedPreset && [...pick.options].some((o) => o.value === wantedPreset) ? wantedPreset : "preset";
   await openDesign(params.get("id") || preset);
+}
+
+// A design of an optimisation's Pareto front: the server stored it whole, with the force
+// curve the optimiser evaluated it with (Magpylib for its magnets, or the scaled base curve).
+async function openOptimisationDesign(id, index) {
+  const record = await api.get(`/api/optimisations/${id}`);
+  const entry = record.result && record.result.front[index];
+  if (!entry || !entry.design) throw new Error(`Optimisation #${id} has no front design #${index}.`);
+  showDesign(entry.design, { name: `optimisation #${id}, design #${index}` });
+  await refreshCurve();
 }
 
 // A design of a sweep: the sweep's base design with the row's geometry. With the

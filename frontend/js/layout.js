@@ -9,6 +9,7 @@ const PAGES = [
   ["/design.html", "Design"],
   ["/magnets.html", "Magnets"],
   ["/sweeps.html", "Sweeps"],
+  ["/optimize.html", "Optimise"],
   ["/control.html", "Control"],
   ["/simulation.html", "Simulation"],
   ["/bench.html", "Bench"],

@@ -12,6 +12,7 @@ PAGES = {
     "/design.html": "design",
     "/magnets.html": "magnets",
     "/sweeps.html": "sweeps",
+    "/optimize.html": "optimize",
     "/control.html": "control",
     "/simulation.html": "simulation",
     "/bench.html": "bench",
