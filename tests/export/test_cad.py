@@ -148,6 +148,7 @@ def test_hubs_touch_exactly_at_the_free_travel_and_overlap_beyond(proto, bd):
     assert_allclose(gap, min(0.3, roi * math.sin(math.radians(0.5))), rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_an_arc_design_passes_every_check(arc):
     model, _, report = arc
     assert report.passed, [c.to_dict() for c in report.checks if not c.passed]
@@ -188,6 +189,7 @@ def test_missing_extra_names_it(monkeypatch):
         cad.build_model(get_preset(DEFAULT_PRESET))
 
 
+@pytest.mark.slow
 def test_cli_writes_the_files_and_prints_volumes_masses_and_checks(bd, tmp_path, capsys):
     from magsea.cli import main
 
