@@ -7,7 +7,7 @@ import { baseLayout, COLORS, draw, line, placeholder, points, toDeg } from "./pl
 import { setupCad } from "./cad.js";
 import { designOptions, inlineCurve } from "./designs.js";
 import { waitForJob } from "./jobs.js";
-import { gradeOptions } from "./meta.js";
+import { gradeOptions, meta } from "./meta.js";
 import { describeField, display, el, emptyFields, fieldLabel, fmt, readFields, writeFields } from "./units.js";
 
 // The presets the API lists, the default (physics) first; the thesis' own model is one
@@ -674,14 +674,35 @@ function sheetBase() {
 
 const SHEET_BUTTONS = ["datasheet", "datasheet-pdf", "bom-csv"];
 const SAVE_FIRST = "Save the design first: a sheet documents a stored design or a preset as it is.";
+// Whether the server prints PDFs (headless Chromium), from /api/meta; null until known.
+let pdfMissing = null;
 
 function updateSheetButtons() {
   const base = sheetBase();
   for (const id of SHEET_BUTTONS) document.getElementById(id).disabled = base === null;
+  const pdf = document.getElementById("datasheet-pdf");
+  if (pdfMissing) {
+    pdf.disabled = true;
+    pdf.title = pdfMissing;
+  }
   const status = document.getElementById("sheet-status");
   if (base === null) status.textContent = SAVE_FIRST;
   else if (status.textContent === SAVE_FIRST) status.textContent = "";
 }
+
+meta().then((info) => {
+  const sheet = info && info.datasheet;
+  if (sheet && !sheet.pdf) {
+    pdfMissing = sheet.pdf_message || "No PDF: headless Chromium is not installed on the server.";
+    document
+      .getElementById("datasheet-pdf")
+      .insertAdjacentElement(
+        "afterend",
+        el("span", { class: "muted", id: "pdf-note", text: "(no PDF on this server: no headless Chromium)" }),
+      );
+    updateSheetButtons();
+  }
+});
 
 async function sheetDownload(button, path, fallback, what) {
   const status = document.getElementById("sheet-status");

@@ -39,6 +39,9 @@ def test_bom_of_a_stored_design_and_of_a_preset(client: TestClient, check_error:
     preset = client.get(f"/api/element/presets/{PHYSICS}/bom.json").json()
     assert preset["rows"][0]["quantity"] == 12
     check_error(client.get("/api/designs/999/bom.json"), 404)
+    from magsea.export.datasheet import chromium_path
+
+    assert client.get("/api/meta").json()["datasheet"]["pdf"] is (chromium_path() is not None)
     check_error(client.get("/api/element/presets/no-such-preset/bom.csv"), 404)
 
 
@@ -71,9 +74,11 @@ def test_pdf_without_chromium_is_a_503_that_says_so(
     client: TestClient, check_error: Callable, monkeypatch, tmp_path
 ) -> None:
     monkeypatch.setenv("MAGSEA_CHROMIUM", str(tmp_path / "missing"))
+    sheet = client.get("/api/meta").json()["datasheet"]
+    assert sheet["pdf"] is False and "Chromium is not installed" in sheet["pdf_message"]
     body = check_error(client.get(f"/api/element/presets/{PHYSICS}/datasheet.pdf"), 503,
                        field="pdf")  # fmt: skip
-    assert "Chromium is not installed" in body["message"]
+    assert "Chromium is not installed" in body["message"] and body["code"] == "missing_extra"
 
 
 @pytest.mark.slow

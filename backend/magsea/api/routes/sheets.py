@@ -5,19 +5,15 @@ from __future__ import annotations
 from typing import Any, Literal
 
 from fastapi import APIRouter, Path, Query, Response
-from fastapi.responses import JSONResponse
 
 from magsea.api.deps import ContextDep
-from magsea.api.errors import error_body
 from magsea.api.responses import attachment
 from magsea.api.schemas.common import Id, errors
 from magsea.api.services.sheets import (
-    PDF_MISSING,
     SheetSource,
     bom_of,
     datasheet_html,
     datasheet_pdf,
-    pdf_available,
     preset_source,
     stored_source,
 )
@@ -50,8 +46,6 @@ def _html(source: SheetSource, assumptions: str) -> Response:
 
 
 def _pdf(source: SheetSource, assumptions: str) -> Response:
-    if not pdf_available():
-        return JSONResponse(error_body("unavailable", PDF_MISSING, "pdf"), 503)
     return Response(
         datasheet_pdf(source, assumptions), media_type="application/pdf",
         headers=attachment(f"{source.stem}-datasheet-{assumptions}.pdf"),

@@ -67,6 +67,13 @@ class Extras(BaseModel):
     cad_message: str | None = Field(description="Why CAD is unavailable, when it is not.")
 
 
+class Datasheet(BaseModel):
+    """What the datasheet routes can give on this server."""
+
+    pdf: bool = Field(description="Headless Chromium is installed: the datasheets' PDF.")
+    pdf_message: str | None = Field(description="Why there is no PDF, when there is none.")
+
+
 class Meta(BaseModel):
     """What the pages read instead of keeping their own copies."""
 
@@ -78,3 +85,4 @@ class Meta(BaseModel):
     calibration: Calibration
     compute: ComputeEngine
     extras: Extras
+    datasheet: Datasheet

@@ -6,12 +6,14 @@ from magsea import __version__
 from magsea.api.schemas.meta import (
     Calibration,
     ComputeEngine,
+    Datasheet,
     Extras,
     Labelled,
     Limits,
     Meta,
     Study,
 )
+from magsea.api.services.sheets import PDF_MISSING, pdf_available
 from magsea.bench.calibration import MIN_SPAN_COUNTS, STANDARD_GRAVITY_M_PER_S2
 from magsea.bench.capture import CAPTURE_MODES, WINDOW_RANGE_S
 from magsea.compute.engines import Compute
@@ -64,5 +66,8 @@ def meta(settings: Settings, compute: Compute) -> Meta:
         compute=ComputeEngine(**compute.describe()),
         extras=Extras(
             cad=cad_available(), cad_message=None if cad_available() else CAD_MISSING_MESSAGE
+        ),
+        datasheet=Datasheet(
+            pdf=pdf_available(), pdf_message=None if pdf_available() else PDF_MISSING
         ),
     )

@@ -24,6 +24,7 @@ from magsea.core.encoding import plain
 from magsea.core.presets import get_preset
 from magsea.core.requirements import THESIS_TABLE_2_2, RequirementSet
 from magsea.db import repo
+from magsea.errors import MissingExtraError
 from magsea.export.bom import BillOfMaterials, build_bom
 from magsea.export.datasheet import (
     DatasheetOptions,
@@ -118,7 +119,13 @@ def pdf_available() -> bool:
 
 
 def datasheet_pdf(source: SheetSource, assumptions: str) -> bytes:
-    """The datasheet printed to PDF by headless Chromium (check :func:`pdf_available`)."""
+    """The datasheet printed to PDF by headless Chromium.
+
+    Raises :class:`~magsea.errors.MissingExtraError` (a 503 naming Chromium) before any
+    work when no Chromium is installed.
+    """
+    if not pdf_available():
+        raise MissingExtraError(PDF_MISSING, field="pdf", value="chromium")
     text = datasheet_html(source, assumptions)
     with tempfile.TemporaryDirectory(prefix="magsea-sheet-") as tmp:
         html_path = Path(tmp) / "datasheet.html"
