@@ -173,3 +173,17 @@ def test_options_are_checked() -> None:
         DatasheetOptions(assumptions="lab")
     assert err.value.field == "assumptions"
     assert json.dumps(DatasheetOptions().to_dict())
+
+
+def test_a_force_curve_of_other_magnets_is_flagged(sheet) -> None:
+    from magsea.export.datasheet import _curve_note
+
+    data, text = sheet
+    assert "The force curve is of" not in text  # the preset's curve is of its own magnets
+    design = get_preset(PHYSICS)
+    assert _curve_note(design.replace(thickness_scale=2.0).to_dict()) == ""  # a stack of them
+    note = _curve_note(design.replace(magnet_height_m=0.01).to_dict())
+    assert "12 x 30 x 12 mm magnets" in note and "12 x 30 x 10 mm" in note
+    assert "arc segments" in _curve_note(design.replace(magnet_type="arc").to_dict())
+    flagged = render_html({**data, "design": design.replace(magnet_height_m=0.01).to_dict()})
+    assert '<p class="note">The force curve is of 12 x 30 x 12 mm magnets' in flagged

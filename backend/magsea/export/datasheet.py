@@ -644,6 +644,9 @@ def render_html(data: dict[str, Any]) -> str:
         add('<p class="note">This design uses the thesis\' force-curve fit (the K&amp;J table '
             "x 0.5, Okken (2021) appendix B.3); physics does not support that factor. Prefer the "
             "physics preset for hardware.</p>")  # fmt: skip
+    curve_note = _curve_note(design)
+    if curve_note:
+        add(f'<p class="note">{_e(curve_note)}</p>')
     passed = rep["all_requirements_passed"]
     demag = metrics.get("demagnetisation") or {}
     add("<h2>Summary</h2>")
@@ -831,6 +834,30 @@ def render_html(data: dict[str, Any]) -> str:
         f"<title>{_e(data['title'])}</title><style>{_CSS}</style>"
         f"<script>{get_plotlyjs()}</script></head><body>\n{body}\n"
         f"<script>{_DRAW}</script></body></html>\n"
+    )
+
+
+def _curve_note(design: dict[str, Any]) -> str:
+    """A warning when the force curve is of other magnets than the design's (as the Design
+    page says it), else ``""``."""
+    size = design["force_curve"].get("magnet_size_m")
+    if not size:
+        return ""
+    text = " x ".join(f"{v * 1e3:.4g}" for v in size)
+    if design["magnet_type"] == "arc":
+        return (
+            f"The force curve is of {text} mm box magnets (a x b x h); these magnets are arc "
+            "segments. The model uses that curve unchanged (times the force scale): measure "
+            "or compute a pair curve of these magnets for numbers to build on."
+        )
+    # per layer: the stacking factor scales the torque of these magnets (Okken (2021) §II-B2)
+    mine = [design["magnet_width_m"], design["magnet_length_m"], design["magnet_height_m"]]
+    if all(abs(x - y) <= 1e-6 * max(abs(y), 1e-9) for x, y in zip(mine, size, strict=True)):
+        return ""
+    return (
+        f"The force curve is of {text} mm magnets (a x b x h); these magnets are "
+        f"{' x '.join(f'{v * 1e3:.4g}' for v in mine)} mm. The model uses that curve unchanged "
+        "(times the force scale): use a curve of these magnets (Magpylib or measured)."
     )
 
 
