@@ -314,3 +314,15 @@ def test_sequence_scenario_inputs_are_checked():
     with pytest.raises(InputError) as err:
         Scenario.from_setpoints([1.0, 2.0], 0.0)
     assert err.value.field == "setpoint_rate_hz"
+
+
+def test_a_sequence_can_start_from_another_torque():
+    plant, ctrl = Plant.linear(30.0), parse_controller("lqr:30")
+    sc = Scenario.from_setpoints(np.full(100, 2.0), 10_000.0, start_torque_nm=0.0)
+    res = simulate(plant, ctrl, sc)
+    assert sc.initial_torque_nm == 0.0 and sc.to_dict()["start_torque_nm"] == 0.0
+    assert res.series["torque_nm"][0] == 0.0
+    assert_allclose(res.series["torque_nm"][-1], 2.0, rtol=0.02)  # the step to 2 Nm settled
+    with pytest.raises(InputError) as err:
+        Scenario.from_setpoints([1.0, 2.0], 10.0, start_torque_nm=float("inf"))
+    assert err.value.field == "start_torque_nm"

@@ -36,6 +36,7 @@ from magsea.api.routes import (
     controllers,
     designs,
     dynamic,
+    dynamic_analysis,
     element,
     health,
     magnets,
@@ -83,6 +84,7 @@ ROUTE_MODULES: tuple[ModuleType, ...] = (
     bench,
     sessions,
     dynamic,
+    dynamic_analysis,
 )
 
 _DESCRIPTION = """\

@@ -544,7 +544,13 @@ class RunAnalysis:
         )
 
 
-def predict(plant: Plant, controller: Controller, excitation: Excitation) -> SimulationResult:
+def predict(
+    plant: Plant,
+    controller: Controller,
+    excitation: Excitation,
+    *,
+    start_torque_nm: float | None = None,
+) -> SimulationResult:
     """The simulator's run of the experiment: its set-points, held at the board's rate.
 
     Parameters
@@ -553,6 +559,8 @@ def predict(plant: Plant, controller: Controller, excitation: Excitation) -> Sim
         What the bench has (e.g. the emulator's plant and on-board controller).
     excitation : Excitation
         The experiment's set-point signal.
+    start_torque_nm : float, optional
+        The torque the run starts from at rest (default: the first set-point).
 
     Returns
     -------
@@ -561,7 +569,8 @@ def predict(plant: Plant, controller: Controller, excitation: Excitation) -> Sim
     """
     from magsea.core.simulate import Scenario, simulate
 
-    return simulate(plant, controller, Scenario.from_excitation(excitation), warn=False)
+    scenario = Scenario.from_excitation(excitation, start_torque_nm=start_torque_nm)
+    return simulate(plant, controller, scenario, warn=False)
 
 
 def _step_of(excitation: Excitation, t: NDArray[np.float64], torque: NDArray[np.float64],
@@ -585,6 +594,7 @@ def analyse(
     *,
     current_a: ArrayLike | None = None,
     simulated: SimulationResult | None = None,
+    simulated_start: int = 0,
     settle_s: float = 0.0,
     **settings: Any,
 ) -> RunAnalysis:
@@ -600,6 +610,9 @@ def analyse(
         Measured current (for the step's current peak).
     simulated : SimulationResult, optional
         :func:`predict` of the same experiment (same sample rate).
+    simulated_start : int
+        The simulated record's sample that the measured sample 0 is (when the measured
+        signals start later than the set-point sequence).
     settle_s : float
         Leading time left out of a frequency response (start transients).
     **settings
@@ -621,9 +634,19 @@ def analyse(
     }
     sim = None
     if simulated is not None:
-        st = simulated.series["time_s"]
-        sim = (st, simulated.series["reference_nm"], simulated.series["torque_nm"],
-               simulated.series["current_a"])  # fmt: skip
+        start = int(simulated_start)
+        stop = start + x.size
+        if start < 0 or stop > simulated.series["time_s"].size:
+            raise input_error(
+                "simulated_start",
+                f"leave the simulated record ({simulated.series['time_s'].size} samples) "
+                f"covering the {x.size} measured ones",
+                simulated_start,
+            )
+        sim = tuple(
+            simulated.series[k][start:stop]
+            for k in ("time_s", "reference_nm", "torque_nm", "current_a")
+        )
     if excitation.kind == "step":
         step = _step_of(excitation, t, y, cur)
         sim_step = None if sim is None else _step_of(excitation, sim[0], sim[2], sim[3])

@@ -15,6 +15,7 @@ from magsea.api.schemas.simulations import (
     SimulationSummary,
     run_summary,
 )
+from magsea.api.services.dynamic_analysis import ANALYSIS_KIND
 from magsea.api.services.simulations import (
     simulation_out,
     simulation_summary,
@@ -23,6 +24,7 @@ from magsea.api.services.simulations import (
 )
 from magsea.api.services.verify import VERIFY_KIND, start_verify
 from magsea.db import repo
+from magsea.errors import input_error
 
 router = APIRouter(tags=["simulations"])
 
@@ -48,11 +50,12 @@ def create_simulation(
 @router.get("/simulations", summary="List simulation runs, newest first")
 def list_simulations(db: DbDep) -> list[SimulationSummary]:
     """List stored runs (simulations and paper comparisons) without their results."""
-    # 3-D verifications share the table but are the element's: /api/element/verify
+    # 3-D verifications and dynamic-run analyses share the table but are the element's
+    # (/api/element/verify) and the dynamic bench's (/api/dynamic/analyses)
     return [
         SimulationSummary.model_validate(run_summary(r))
         for r in repo.list_simulation_runs(db)
-        if r.kind != VERIFY_KIND
+        if r.kind not in (VERIFY_KIND, ANALYSIS_KIND)
     ]
 
 
@@ -84,6 +87,12 @@ def repeat_simulation(
     record = repo.get_simulation_run(db, run_id=run_id)
     if record.kind == VERIFY_KIND:
         return start_verify(record.inputs, db, jobs, background, settings.max_verify_cost_s)
+    if record.kind == ANALYSIS_KIND:
+        raise input_error(
+            "run_id",
+            "name a simulation (repeat an analysis with POST /api/dynamic/runs/{id}/analysis)",
+            run_id,
+        )
     if record.kind != "simulation":
         return start_paper(record.inputs, db, jobs, background, settings)
     body = SimulationCreate.model_validate(record.inputs)

@@ -51,6 +51,9 @@ class Scenario:
     excitation : dict, optional
         What the sequence is (an :class:`~magsea.core.excitation.Excitation` dict), for
         the results.
+    start_torque_nm : float, optional
+        The torque a sequence starts from at rest (default: its first set-point; a bench
+        run starts from wherever the board was, e.g. at rest with the motor off).
 
     Examples
     --------
@@ -71,6 +74,7 @@ class Scenario:
     setpoints_nm: NDArray[np.float64] | None = field(default=None, compare=False, repr=False)
     setpoint_rate_hz: float = 0.0
     excitation: dict[str, Any] | None = field(default=None, compare=False)
+    start_torque_nm: float | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in ("step", "tracking", "transparency", "sequence"):
@@ -142,7 +146,14 @@ class Scenario:
             raise input_error("setpoints_nm", "be finite", "a NaN or infinite sample")
         y.setflags(write=False)
         object.__setattr__(self, "setpoints_nm", y)
-        object.__setattr__(self, "log_sweep", False)
+        if self.start_torque_nm is not None:
+            try:
+                start = float(self.start_torque_nm)
+            except (TypeError, ValueError):
+                raise input_error("start_torque_nm", "be a number", self.start_torque_nm) from None
+            if not math.isfinite(start):
+                raise input_error("start_torque_nm", "be finite", self.start_torque_nm)
+            object.__setattr__(self, "start_torque_nm", start)
 
     @classmethod
     def from_setpoints(
@@ -152,6 +163,7 @@ class Scenario:
         *,
         duration_s: float | None = None,
         excitation: dict[str, Any] | None = None,
+        start_torque_nm: float | None = None,
     ) -> Scenario:
         """A sequence scenario: the set-points at their rate, held sample by sample.
 
@@ -165,6 +177,8 @@ class Scenario:
             Simulated time (default: the sequence's length ``m / rate``).
         excitation : dict, optional
             What the sequence is, reported in :meth:`to_dict`.
+        start_torque_nm : float, optional
+            The torque held at rest at t = 0 (default: the first set-point).
 
         Examples
         --------
@@ -178,10 +192,17 @@ class Scenario:
             setpoint_rate_hz=setpoint_rate_hz,
             duration_s=duration_s,
             excitation=excitation,
+            start_torque_nm=start_torque_nm,
         )
 
     @classmethod
-    def from_excitation(cls, excitation: Any, *, duration_s: float | None = None) -> Scenario:
+    def from_excitation(
+        cls,
+        excitation: Any,
+        *,
+        duration_s: float | None = None,
+        start_torque_nm: float | None = None,
+    ) -> Scenario:
         """The sequence of an :class:`~magsea.core.excitation.Excitation`'s samples.
 
         Examples
@@ -198,6 +219,7 @@ class Scenario:
             excitation.sample_rate_hz,
             duration_s=duration_s,
             excitation=excitation.to_dict(),
+            start_torque_nm=start_torque_nm,
         )
 
     @property
@@ -218,6 +240,8 @@ class Scenario:
     def initial_torque_nm(self) -> float:
         """The torque held at t = 0."""
         if self.kind == "sequence":
+            if self.start_torque_nm is not None:
+                return float(self.start_torque_nm)
             return float(self._sequence()[0])
         return self.tau0_nm if self.kind == "step" else self.offset_nm
 
@@ -255,6 +279,7 @@ class Scenario:
                 "setpoint_rate_hz": self.setpoint_rate_hz,
                 "setpoints": int(seq.size),
                 "setpoint_range_nm": [float(seq.min()), float(seq.max())],
+                "start_torque_nm": self.initial_torque_nm,
                 "duration_s": self.effective_duration_s,
                 "excitation": self.excitation,
             }

@@ -1,0 +1,330 @@
+"""Analysis and identification of stored dynamic-bench runs.
+
+A run's frames (:func:`magsea.api.services.dynamic.frames_si`) become the signals the
+core analyses (:mod:`magsea.core.frequency_response`, :mod:`magsea.core.identify`):
+
+* **Alignment.** A frame carries the set-point and the current of its sample (held
+  from the sample's start, board time ``t_us``) and the encoders and load cell read at
+  the sample's end, after they acted (:mod:`magsea.bench.dynamic.emulator`). The
+  simulator records the state at the start of each set-point. So the state channels
+  of frame ``k - 1`` are the state at ``t_k``: they are moved one sample
+  (:data:`STATE_LAG_SAMPLES`) before anything is compared or fitted.
+* **Prediction.** The simulator runs the run's set-points (a sequence scenario) on the
+  plant of the hardware assumptions for the run's design (the emulator's) with the
+  board's default controller (scheduled dlqr at the board's rate, difference
+  estimator); a run that uploaded another controller is predicted with the default and
+  says so.
+* An analysis is a job (a ``simulation_runs`` row of kind ``dynamic-analysis``,
+  polled at ``/api/dynamic/analyses/{id}``): the prediction integrates the whole run.
+  Identification alone is quick and answers at once.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fastapi import BackgroundTasks
+from fastapi.responses import JSONResponse
+from sqlalchemy.orm import Session
+
+from magsea.api.jobs import JobContext, JobManager, Lane, Store, accepted_response
+from magsea.api.schemas.dynamic_analysis import AnalysisIn, IdentifyIn, IdentifyOptions
+from magsea.api.services.dynamic import frames_si
+from magsea.api.services.simulations import store_result
+from magsea.core.assumptions import AssumptionSet, assumption_set
+from magsea.core.encoding import plain
+from magsea.core.excitation import Excitation, parse_excitation
+from magsea.core.frequency_response import analyse, predict
+from magsea.core.identify import Identification, identify
+from magsea.db import control_repo, dynamic_repo, repo
+from magsea.errors import ConflictError, InputError, MagseaError, input_error
+
+__all__ = [
+    "ANALYSIS_KIND",
+    "STATE_LAG_SAMPLES",
+    "identify_run",
+    "run_signals",
+    "start_analysis",
+]
+
+#: The ``kind`` of an analysis in the simulation runs table.
+ANALYSIS_KIND = "dynamic-analysis"
+#: Samples the state channels of a frame lag its set-point and current (see above).
+STATE_LAG_SAMPLES = 1
+#: Samples of the measured and simulated time series in an analysis result.
+SERIES_POINTS = 2000
+
+
+@dataclass(frozen=True)
+class RunSignals:
+    """A run's signals on the simulator's time base (state at the set-point's start)."""
+
+    run_id: int
+    excitation: Excitation
+    time_s: np.ndarray
+    setpoint_nm: np.ndarray
+    torque_nm: np.ndarray
+    motor_angle_rad: np.ndarray
+    output_angle_rad: np.ndarray
+    current_a: np.ndarray
+    current_cmd_a: np.ndarray
+    first_sample: int
+    start_torque_nm: float
+    assumptions: AssumptionSet
+    truth: dict[str, Any] | None
+    controller_uploaded: bool
+    notes: tuple[str, ...]
+
+
+def _assumptions_of(run: Any) -> AssumptionSet:
+    design = (run.truth or {}).get("design") or (run.board or {}).get("design")
+    if design:
+        from magsea.core.presets import PRESETS, get_preset
+
+        if design in PRESETS:
+            return assumption_set("hardware", design=get_preset(design), design_name=design)
+    return assumption_set("hardware")
+
+
+def run_signals(db: Session, *, run_id: int, data_dir: Path) -> RunSignals:
+    """A stored run's SI signals, aligned, with its excitation and plant assumptions."""
+    run = dynamic_repo.get_run(db, run_id=run_id)
+    if run.status == "running":
+        raise ConflictError(
+            f"Run {run_id} is still running; analyse it when it has ended.",
+            field="run_id",
+            value=run_id,
+        )
+    if run.mode != "torque":
+        raise input_error(
+            "run_id", "name a torque-mode run (the on-board torque controller)", run.mode
+        )
+    if (run.excitation or {}).get("kind") not in ("step", "chirp", "multisine", "prbs"):
+        raise input_error(
+            "run_id",
+            "name a run of an excitation (step, chirp, multisine or PRBS); given set-point "
+            "samples have no band to analyse",
+            (run.excitation or {}).get("kind"),
+        )
+    excitation = parse_excitation(run.excitation, sample_rate_hz=float(run.rate_hz))
+    si = frames_si(db, run_id=run_id, data_dir=data_dir)
+    n = int(si["sample"].size)
+    lag = STATE_LAG_SAMPLES
+    if n < 64 + lag:
+        raise input_error("run_id", "name a run with at least 65 stored frames", n)
+    notes: list[str] = []
+    if run.status != "done":
+        notes.append(f"the run ended {run.status} ({run.message or run.trip_reason or ''})")
+    if run.frames_lost:
+        notes.append(f"{run.frames_lost} frame(s) lost on the link")
+    sample = np.asarray(si["sample"], dtype=np.int64)
+    # the set-point and current of frames 1..n-1 with the state read at the end of 0..n-2
+    t = sample[lag:] / float(run.rate_hz)
+    state = slice(0, n - lag)
+    hold = slice(lag, n)
+    return RunSignals(
+        run_id=run_id,
+        excitation=excitation,
+        time_s=t,
+        setpoint_nm=np.asarray(si["setpoint"], dtype=float)[hold],
+        torque_nm=np.asarray(si["torque_nm"], dtype=float)[state],
+        motor_angle_rad=np.asarray(si["motor_angle_rad"], dtype=float)[state],
+        output_angle_rad=np.asarray(si["output_angle_rad"], dtype=float)[state],
+        current_a=np.asarray(si["current_a"], dtype=float)[hold],
+        current_cmd_a=np.asarray(si["current_cmd_a"], dtype=float)[hold],
+        first_sample=int(sample[lag]),
+        start_torque_nm=float(np.asarray(si["torque_nm"], dtype=float)[0]),
+        assumptions=_assumptions_of(run),
+        truth=run.truth,
+        controller_uploaded=run.controller is not None,
+        notes=tuple(notes),
+    )
+
+
+def _identify(sig: RunSignals, options: IdentifyOptions) -> Identification:
+    ex = sig.excitation
+    params = sig.assumptions.params
+    current = sig.current_a if options.current == "measured" else sig.current_cmd_a
+    try:
+        return identify(
+            sig.motor_angle_rad, sig.output_angle_rad, sig.torque_nm, current,
+            ex.sample_rate_hz, band_hz=ex.band_hz, params=params,
+            spring_degree=options.spring_degree, odd_spring=options.odd_spring,
+            current_signal=options.current, coulomb=options.coulomb,
+        )  # fmt: skip
+    except MagseaError:
+        raise
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+        msg = (
+            f"Input run_id must name a run the plant can be identified from; the fit broke "
+            f"down on run {sig.run_id} ({exc}); instead received {sig.run_id}."
+        )
+        raise InputError(msg, field="run_id", value=sig.run_id) from None
+
+
+def truth_check(idn: Identification, truth: dict[str, Any] | None) -> dict[str, Any] | None:
+    """The identification against the emulator's true plant (None on hardware)."""
+    if not truth:
+        return None
+    p = truth.get("params") or {}
+    j = p.get("motor_side_inertia_kg_m2")
+    out: dict[str, Any] = {}
+    if j:
+        out["inertia_kg_m2"] = float(j)
+        out["inertia_error_pct"] = 100.0 * (idn.motor.inertia.value / float(j) - 1.0)
+    spring = truth.get("spring") or {}
+    if spring.get("deflection_rad"):
+        lo, hi = idn.spring.deflection_range_rad
+        grid = np.linspace(lo, hi, 41)[2:-2]  # inside the measured range
+        k_true = np.interp(grid, spring["deflection_rad"], spring["stiffness_nm_per_rad"])
+        k_fit, _ = idn.spring.stiffness_nm_per_rad(grid)
+        err = 100.0 * (k_fit / k_true - 1.0)
+        out["stiffness_max_error_pct"] = float(np.max(np.abs(err)))
+        out["stiffness_deflection_rad"] = grid
+        out["stiffness_true_nm_per_rad"] = k_true
+    coulomb = truth.get("coulomb_friction_nm_at_motor")
+    if coulomb is not None:
+        out["coulomb_friction_nm"] = float(coulomb)
+    return plain(out)
+
+
+def _plant_set(sig: RunSignals, idn: Identification) -> dict[str, Any]:
+    p = sig.assumptions.params
+    return idn.plant_parameter_set(p, hub_inertia_motor_side_kg_m2=p.hub_inertia_motor_side_kg_m2)
+
+
+def identify_run(db: Session, *, run_id: int, body: IdentifyIn, data_dir: Path) -> dict[str, Any]:
+    """Identify a run's plant; with ``body.name`` save it as a plant parameter set."""
+    sig = run_signals(db, run_id=run_id, data_dir=data_dir)
+    idn = _identify(sig, body)
+    proposal = _plant_set(sig, idn)
+    out: dict[str, Any] = {
+        "run_id": run_id,
+        "identification": idn.to_dict(),
+        "plant_parameter_set": proposal,
+        "truth": truth_check(idn, sig.truth),
+        "notes": list(sig.notes),
+        "saved": None,
+    }
+    if body.name:
+        notes = body.notes or f"Dynamic run {run_id}. {idn.summary()}"
+        record = control_repo.create_plant_parameter_set(
+            db, name=body.name, params=proposal["params"], notes=notes
+        )
+        out["saved"] = {"id": record.id, "name": record.name, "notes": record.notes}
+    return plain(out)
+
+
+def _decimate(n: int) -> slice:
+    return slice(None, None, max(1, math.ceil(n / SERIES_POINTS)))
+
+
+def _analysis_in_child(
+    sig: RunSignals, body: AnalysisIn, *, progress: Callable[[float], None]
+) -> dict[str, Any]:
+    ex = sig.excitation
+    notes = list(sig.notes)
+    simulated = None
+    predicted: dict[str, Any] | None = None
+    if body.predict:
+        aset = sig.assumptions
+        spring = aset.spring()
+        plant = aset.plant("nonlinear", spring)
+        ctrl = aset.controller(
+            "scheduled", spring=spring, sample_rate_hz=ex.sample_rate_hz,
+            torque_rate_estimator="difference",
+        )  # fmt: skip
+        progress(0.05)
+        # from where the board was when the run began (its first frame's torque)
+        simulated = predict(plant, ctrl, ex, start_torque_nm=float(sig.start_torque_nm))
+        predicted = {
+            "design": aset.design_name,
+            "plant": plant.label,
+            "controller": ctrl.label,
+            "compute_time_s": simulated.compute_time_s,
+        }
+        if sig.controller_uploaded:
+            notes.append(
+                "the run uploaded its own controller; the prediction uses the board's "
+                "default (scheduled dlqr at the board's rate)"
+            )
+        progress(0.8)
+    s = sig.first_sample
+    n = sig.time_s.size
+    kw: dict[str, Any] = {}
+    if body.segment_samples is not None:
+        kw["segment_samples"] = body.segment_samples
+    analysis = analyse(
+        ex, sig.time_s, sig.setpoint_nm, sig.torque_nm, current_a=sig.current_a,
+        simulated=simulated, simulated_start=s, settle_s=body.settle_s, **kw,
+    )  # fmt: skip
+    notes.extend(analysis.notes)
+    identification: dict[str, Any] | None = None
+    truth = None
+    plant_set = None
+    try:
+        idn = _identify(sig, body)
+    except InputError as exc:
+        notes.append(f"identification failed: {exc.message}")
+    else:
+        identification = idn.to_dict()
+        truth = truth_check(idn, sig.truth)
+        plant_set = _plant_set(sig, idn)
+    cut = _decimate(n)
+    series_out: dict[str, Any] = {
+        "time_s": sig.time_s[cut],
+        "setpoint_nm": sig.setpoint_nm[cut],
+        "torque_nm": sig.torque_nm[cut],
+        "current_a": sig.current_a[cut],
+    }
+    if simulated is not None:
+        series_out["simulated_torque_nm"] = simulated.series["torque_nm"][s : s + n][cut]
+    progress(0.99)
+    return plain(
+        {
+            "run_id": sig.run_id,
+            "excitation": ex.to_dict(),
+            "analysis": analysis.to_dict(),
+            "prediction": predicted,
+            "identification": identification,
+            "plant_parameter_set": plant_set,
+            "truth": truth,
+            "series": series_out,
+            "alignment": (
+                f"state channels moved {STATE_LAG_SAMPLES} sample earlier: a frame's encoders "
+                "and load cell are read at the end of its sample"
+            ),
+            "notes": notes,
+        }
+    )
+
+
+def _work(run_id: int, sig: RunSignals, body: AnalysisIn) -> Any:
+    def work(ctx: JobContext) -> Store:
+        ctx.progress(0.0)
+        return store_result(run_id, ctx.run_in_process(_analysis_in_child, sig, body))
+
+    return work
+
+
+def start_analysis(
+    db: Session,
+    *,
+    run_id: int,
+    body: AnalysisIn,
+    data_dir: Path,
+    jobs: JobManager,
+    background: BackgroundTasks,
+) -> JSONResponse:
+    """Check the run, store the analysis job and queue it; answer 202 with its id."""
+    sig = run_signals(db, run_id=run_id, data_dir=data_dir)
+    inputs = {"run_id": run_id, **body.model_dump(mode="json")}
+    record = repo.create_simulation_run(db, inputs=inputs, kind=ANALYSIS_KIND)
+    lane: Lane = "long" if sig.time_s.size > 200_000 else "short"
+    background.add_task(jobs.submit, "simulation", record.id, _work(record.id, sig, body), lane)
+    return accepted_response("simulation", record.id, collection="dynamic/analyses")

@@ -1,0 +1,96 @@
+"""Analysis and identification of dynamic-bench runs on the emulator through the API."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+from starlette.testclient import TestClient
+
+CHIRP = {"kind": "chirp", "amplitude_nm": 1.0, "offset_nm": 2.0, "duration_s": 3.0,
+         "f0_hz": 2.0, "f1_hz": 300.0}  # fmt: skip
+
+
+def finished_run(client: TestClient, excitation: dict[str, Any], timeout_s: float = 30.0) -> int:
+    r = client.post("/api/dynamic/runs", json={"mode": "torque", "excitation": excitation})
+    assert r.status_code == 201, r.text
+    run_id = r.json()["id"]
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        run = client.get(f"/api/dynamic/runs/{run_id}").json()
+        if run["status"] != "running":
+            assert run["status"] == "done", run
+            return int(run_id)
+        time.sleep(0.05)
+    raise AssertionError(f"run {run_id} still running")
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("dynamic-bench")
+def test_a_chirp_is_analysed_and_identified_against_the_emulators_truth(
+    client: TestClient, wait_final: Callable[..., dict[str, Any]]
+) -> None:
+    run_id = finished_run(client, CHIRP)
+    r = client.post(f"/api/dynamic/runs/{run_id}/analysis", json={})
+    assert r.status_code == 202, r.text
+    job = r.json()
+    assert job["url"] == f"/api/dynamic/analyses/{job['id']}"
+    done = wait_final(client, job["url"], timeout_s=60.0)
+    assert done["status"] == "done", done
+    res = done["result"]
+    a = res["analysis"]
+    measured, simulated, comparison = a["measured"], a["simulated"], a["comparison"]
+    print(comparison, measured["bandwidth_hz"], res["truth"], res["identification"]["summary"])
+    # acceptance: the bandwidth within 5 % of the simulator's, on the same bins
+    assert abs(comparison["bandwidth_error_pct"]) < 5
+    assert measured["frequency_hz"] == simulated["frequency_hz"]
+    assert measured["bandwidth_low_hz"] < measured["bandwidth_hz"] < measured["bandwidth_high_hz"]
+    # acceptance: the identified inertia and stiffness within 5 % of the emulator's truth
+    truth = res["truth"]
+    assert abs(truth["inertia_error_pct"]) < 5
+    assert truth["stiffness_max_error_pct"] < 5
+    assert len(res["series"]["simulated_torque_nm"]) == len(res["series"]["torque_nm"])
+    # the analysis is the dynamic bench's, not a simulation of the Simulation page
+    listed = client.get("/api/simulations").json()
+    assert all(s["id"] != job["id"] for s in listed)
+    # identify and save as a plant parameter set the Simulation page can use
+    saved = client.post(f"/api/dynamic/runs/{run_id}/identify", json={"name": "emulator chirp"})
+    assert saved.status_code == 200, saved.text
+    body = saved.json()
+    plant_id = body["saved"]["id"]
+    stored = client.get(f"/api/plant-parameter-sets/{plant_id}").json()
+    assert stored["params"] == body["plant_parameter_set"]["params"]
+    assert "J = " in stored["notes"]
+    sim = client.post(
+        "/api/simulations",
+        json={"params": stored["params"], "scenario": {"kind": "step", "tau0_nm": 0, "tau1_nm": 1}},
+    )
+    assert sim.status_code == 201, sim.text
+    hw = sim.json()["result"]["plant"]["params"]["motor_side_inertia_kg_m2"]
+    j_fit = body["identification"]["motor"]["inertia_kg_m2"]["value"]
+    assert hw == pytest.approx(j_fit, rel=1e-9)  # the hub is added back to the total J
+    again = client.post(f"/api/dynamic/runs/{run_id}/identify", json={"name": "emulator chirp"})
+    assert again.status_code == 409
+
+
+def test_analysis_errors_name_their_field(
+    client: TestClient, check_error: Callable[..., dict]
+) -> None:
+    check_error(client.post("/api/dynamic/runs/999/analysis", json={}), 404, field="run_id")
+    check_error(client.post("/api/dynamic/runs/999/identify", json={}), 404, field="run_id")
+    check_error(client.get("/api/dynamic/analyses/999"), 404)
+    r = client.post("/api/dynamic/runs", json={"mode": "torque", "setpoints": [0.5] * 400})
+    assert r.status_code == 201, r.text
+    run_id = r.json()["id"]
+    deadline = time.monotonic() + 10
+    while client.get(f"/api/dynamic/runs/{run_id}").json()["status"] == "running":
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    err = check_error(client.post(f"/api/dynamic/runs/{run_id}/analysis", json={}), 422,
+                      field="run_id")  # fmt: skip
+    assert "excitation" in err["message"]
+    bad = client.post(f"/api/dynamic/runs/{run_id}/identify", json={"spring_degree": 12})
+    check_error(bad, 422, field="spring_degree")
+    client.post("/api/dynamic/disconnect")
