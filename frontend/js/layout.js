@@ -13,6 +13,7 @@ const PAGES = [
   ["/control.html", "Control"],
   ["/simulation.html", "Simulation"],
   ["/bench.html", "Bench"],
+  ["/dynamic.html", "Dynamic"],
   ["/sessions.html", "Sessions"],
 ];
 

@@ -16,6 +16,7 @@ PAGES = {
     "/control.html": "control",
     "/simulation.html": "simulation",
     "/bench.html": "bench",
+    "/dynamic.html": "dynamic",
     "/sessions.html": "sessions",
 }
 

@@ -1,0 +1,63 @@
+"""Dynamic page in a real browser (issue 16's acceptance): a chirp chosen on the page runs
+on the emulator, plots live, and its measured frequency response is drawn with the
+simulator's; the bandwidths agree within 5 %, the identified reflected inertia and
+stiffness are within 5 % of the emulator's truth, and the plant is saved as a set."""
+
+from __future__ import annotations
+
+import pytest
+
+pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser"), pytest.mark.slow]
+
+
+def _number(page, selector: str) -> float:
+    return float(page.inner_text(selector).replace("−", "-"))
+
+
+def test_chirp_from_the_page_is_measured_simulated_and_identified(page, ui, server) -> None:
+    page.goto("/dynamic.html")
+    page.wait_for_selector("#health:text('server: ok')")
+    page.select_option("#kind", "chirp")
+    assert page.is_hidden("#lines") and page.is_visible("#f1")
+    page.fill("#amplitude", "1")
+    page.fill("#offset", "2")
+    page.fill("#duration", "3")
+    page.fill("#f0", "2")
+    page.fill("#f1", "300")
+    page.click("#run")
+    page.wait_for_selector("#status-text:text('connected to the emulator')")
+    # live: the set-point and the torque arrive over the websocket while the chirp runs
+    page.wait_for_function(
+        "() => { const d = document.getElementById('live-plot').data;"
+        " return d && d.length === 2 && d[1].x.length > 50; }"
+    )
+    page.wait_for_selector(
+        "#run-status:text-matches('run \\\\d+ (done|stopped|tripped|failed)')", timeout=60_000
+    )
+    assert " done: " in page.inner_text("#run-status"), page.inner_text("#run-status")
+    page.wait_for_selector("#analysis-status:text-matches('run \\\\d+ analysed')", timeout=120_000)
+    # measured and simulated on the same Bode axes
+    names = page.evaluate("() => document.getElementById('bode-plot').data.map((t) => t.name)")
+    assert {"measured", "simulated", "coherence"} <= set(names)
+    measured = _number(page, "#bw-measured")
+    simulated = _number(page, "#bw-simulated")
+    assert measured == pytest.approx(simulated, rel=0.05)
+    assert abs(_number(page, "#bw-error")) < 5
+    # identification against the emulator's truth (rows: J at the motor, J / n^2, ...)
+    cells = page.locator("#identification-table tbody tr").first.locator("td")
+    j_fit, j_true = float(cells.nth(1).inner_text()), float(cells.nth(3).inner_text())
+    assert j_fit == pytest.approx(j_true, rel=0.05)
+    run_id = server.api("GET", "/api/dynamic/runs")[0]["id"]
+    truth = server.api("GET", f"/api/dynamic/runs/{run_id}")["truth"]
+    assert j_true == pytest.approx(truth["params"]["motor_side_inertia_kg_m2"], rel=1e-3)
+    summary = page.inner_text("#identification-summary")
+    assert "Against the emulator's truth" in summary
+    stiffness_error = float(summary.split("stiffness at most ")[1].split(" %")[0])
+    assert stiffness_error < 5
+    ui.screenshot(page, "dynamic-1280")
+    # save as a plant parameter set: the Simulation page's list has it
+    page.fill("#plant-name", "emulator chirp (browser)")
+    page.click("#save-plant")
+    page.wait_for_selector("#save-status:text('saved as plant parameter set')")
+    names = [p["name"] for p in server.api("GET", "/api/plant-parameter-sets")]
+    assert "emulator chirp (browser)" in names
