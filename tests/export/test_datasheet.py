@@ -109,6 +109,13 @@ def test_every_number_traces_to_the_design_and_assumptions(sheet) -> None:
     assert_allclose(torque[-1], step["scenario"]["tau1_nm"], rtol=0.02)
     bw = data["simulations"]["tracking"]["metrics"]["bandwidth_hz"]
     assert 10.0 < bw < data["options"]["tracking_f1_hz"]
+    # the drivetrain: the torque the motor holds continuously, from the thermal limit
+    p, limits = aset.params, data["simulations"]["tracking"]["metrics"]["limits"]
+    held = limits["continuous_current_a"] * p.torque_constant_nm_per_a / p.gear_ratio
+    assert "<td>output torque held continuously (winding temperature)</td>" in text
+    assert f'<td class="num">{held:.4g}</td>' in text
+    assert held < data["simulations"]["tracking"]["scenario"]["offset_nm"]
+    assert "not for sustained tracking at that torque" in text
     # verdicts and the demagnetisation check are on the sheet as computed
     assert "Demagnetisation" in text and rep["demagnetisation"]["verdict"] in text
     assert "Not computed for this sheet" in text  # no 3-D check was given

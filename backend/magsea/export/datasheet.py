@@ -666,8 +666,12 @@ def render_html(data: dict[str, Any]) -> str:
             ["step rise / settling (5 %)", _step_text(data), "ms"],
             ["torque tracking -3 dB bandwidth",
              data["simulations"]["tracking"]["metrics"].get("bandwidth_hz"), "Hz"],
+            *_drive_rows(data),
         ],
     ))  # fmt: skip
+    limits_note = _limits_note(data)
+    if limits_note:
+        add(f'<p class="note">{_e(limits_note)}</p>')
 
     add('<section id="geometry"><h2>Geometry</h2>')
     add(_figure("fig-geometry", _geometry_figure(data), "Geometry of the element at rest"))
@@ -835,6 +839,59 @@ def render_html(data: dict[str, Any]) -> str:
         f"<script>{get_plotlyjs()}</script></head><body>\n{body}\n"
         f"<script>{_DRAW}</script></body></html>\n"
     )
+
+
+def _drive(data: dict[str, Any]) -> dict[str, float] | None:
+    """Output torque the drivetrain holds continuously (thermal) and at its current limit,
+    Nm, from the hardware runs' limits; None under the thesis assumptions (no limits)."""
+    limits = data["simulations"]["tracking"]["metrics"].get("limits")
+    params = data["assumptions"].get("params") or {}
+    if not limits or not params.get("torque_constant_nm_per_a"):
+        return None
+    amps_per_nm = params["gear_ratio"] / params["torque_constant_nm_per_a"]  # steady state
+    return {
+        "amps_per_nm": amps_per_nm,
+        "continuous_nm": limits["continuous_current_a"] / amps_per_nm,
+        "peak_nm": limits["current_limit_a"] / amps_per_nm,
+        "continuous_current_a": limits["continuous_current_a"],
+        "current_limit_a": limits["current_limit_a"],
+    }
+
+
+def _drive_rows(data: dict[str, Any]) -> list[list[Any]]:
+    drive = _drive(data)
+    if drive is None:
+        return []
+    return [
+        ["output torque held continuously (winding temperature)", drive["continuous_nm"], "Nm"],
+        ["output torque at the current limit", drive["peak_nm"], "Nm"],
+    ]
+
+
+def _limits_note(data: dict[str, Any]) -> str:
+    """What the drivetrain limits mean for the simulated figures, in words ("" if nothing)."""
+    drive = _drive(data)
+    tr = data["simulations"]["tracking"]
+    if drive is None or not tr["metrics"].get("limit_hit"):
+        return ""
+    sc, lim = tr["scenario"], tr["metrics"]["limits"]
+    text = (
+        "The tracking run met the drivetrain limits (current limit "
+        f"{_num(lim['current_limited_pct'])} %, supply voltage "
+        f"{_num(lim['voltage_limited_pct'])} %, winding temperature "
+        f"{_num(lim['thermal_limited_pct'])} % of the time)."
+    )
+    if sc["offset_nm"] > drive["continuous_nm"]:
+        text += (
+            f" Its offset ({_num(sc['offset_nm'])} Nm) is above the torque the motor holds "
+            f"continuously ({_num(drive['continuous_nm'])} Nm: "
+            f"{_num(drive['continuous_current_a'])} A at {_num(drive['amps_per_nm'])} A/Nm), "
+            "so the winding heats towards its limit "
+            f"during the {_num(sc['duration_s'])} s sweep: the bandwidth holds for bursts that "
+            "short, not for sustained tracking at that torque (a longer sweep at that offset "
+            "runs thermally limited)."
+        )
+    return text
 
 
 def _curve_note(design: dict[str, Any]) -> str:
