@@ -145,10 +145,13 @@ def main() -> None:
                 limits=SafetyLimits(max_lost_frames=0),
             )
         )
-        bench.wait_run(run_id, args.duration + 60.0)
+        seen: dict[str, float] = {}  # threads that end with the run keep their last figure
+        deadline = time.monotonic() + args.duration + 60.0
+        while not bench.wait_run(run_id, 0.5) and time.monotonic() < deadline:
+            seen.update(thread_cpu())
         wall = time.perf_counter() - wall0
         proc = time.process_time() - proc0
-        after = thread_cpu()
+        after = {**seen, **thread_cpu()}
         sent = emu.frames_sent - sent0
         lateness = emu.max_lateness_s
         from sqlalchemy.orm import Session
