@@ -183,7 +183,7 @@ def main() -> None:
             f"run {sent} (incl. idle frames around it), received {run['frames_received']}, "
             f"stored {run['frames_stored']}, lost {run['frames_lost']}, damaged packets "
             f"{run['bad_packets']}, set-point underruns {run['underruns']}, "
-            f"Parquet file: {run['frames_file']}"
+            f"Parquet file: {run['frames_file']}; trip: {run['trip_reason']} {run['message']}"
         )
         print(
             f"stored / played = {run['frames_stored'] / run['n_samples']:.6f}; emulator "

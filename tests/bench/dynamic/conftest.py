@@ -3,6 +3,7 @@ pyserial links to them, all closed at the end of each test."""
 
 from __future__ import annotations
 
+import os
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
@@ -47,9 +48,16 @@ def make_board() -> Iterator[Callable[..., DynamicBoardEmulator]]:
         return emu
 
     yield make
+    fds = [fd for emu in started for fd in (emu._master, emu._slave) if fd is not None]
     for emu in started:
         emu.close()
-    assert all(not e.running for e in started)
+    assert all(not e.running and e.path is None for e in started)
+    for fd in fds:  # both ends of every pty are closed (the number may be reused since)
+        try:
+            target = os.readlink(f"/proc/self/fd/{fd}")
+        except OSError:
+            continue
+        assert "pts" not in target and "ptmx" not in target, (fd, target)
 
 
 @pytest.fixture

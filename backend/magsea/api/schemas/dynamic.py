@@ -27,8 +27,8 @@ class LimitsIn(StrictModel):
     current_a: float | None = Field(default=None, gt=0, le=100)
     deflection_rad: float | None = Field(default=None, gt=0, le=3.2)
     max_lost_frames: int = Field(default=0, ge=0, le=1_000_000)
-    frame_timeout_s: float = Field(default=0.5, ge=0.01, le=10)
-    board_watchdog_ms: int = Field(default=250, ge=0, le=10_000)
+    frame_timeout_s: float = Field(default=1.0, ge=0.01, le=10)
+    board_watchdog_ms: int = Field(default=1000, ge=0, le=10_000)
 
 
 class DynamicRunIn(StrictModel):

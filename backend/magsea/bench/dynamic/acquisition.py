@@ -81,8 +81,8 @@ class SafetyLimits:
     current_a: float | None = None
     deflection_rad: float | None = None
     max_lost_frames: int = 0
-    frame_timeout_s: float = 0.5
-    board_watchdog_ms: int = 250
+    frame_timeout_s: float = 1.0
+    board_watchdog_ms: int = 1000
 
     def resolved(self, plant: Any) -> SafetyLimits:
         """Defaults: the drivetrain's peak current, 95 % of the free travel."""
@@ -682,7 +682,7 @@ class DynamicBench:
                     run.underruns += 1
                 self._queue.put((run, _frame_row(f, sample, t_us, wall)))
                 self._check_frame(run, f)
-            else:
+            elif self._subscribers:  # the idle board: shown, not stored
                 self._queue.put((None, _frame_row(f, -1, t_us, wall)))
 
     def _check_frame(self, run: _Run, f: P.Frame) -> None:

@@ -212,7 +212,7 @@ class DynamicBoardEmulator:
         self._setpoint = 0.0
         self._experiment: _Experiment | None = None
         self._limits = self.default_limits
-        self._last_host_t = time.monotonic()
+        self._last_host_sample = 0  # board sample at which the host last sent a command
         self._rt.reset(0.0)
         if self._controller is not None:
             self._controller.reset(0.0)
@@ -499,8 +499,11 @@ class DynamicBoardEmulator:
             elif abs(defl_m) > lim.deflection_rad:
                 msg = f"deflection {defl_m:.4f} rad beyond {lim.deflection_rad:.4f} rad"
                 trip = (P.EV_DEFLECTION, defl_m, msg)
-            elif lim.watchdog_ms and (time.monotonic() - self._last_host_t) * 1e3 > lim.watchdog_ms:
-                silent = (time.monotonic() - self._last_host_t) * 1e3
+            elif (
+                lim.watchdog_ms
+                and (silent := (self._sample - self._last_host_sample) * 1e3 / cfg.rate_hz)
+                > lim.watchdog_ms
+            ):
                 trip = (P.EV_HOST_WATCHDOG, silent, f"no command from the host for {silent:.0f} ms")
             if trip is not None:
                 self._tripped = True
@@ -565,7 +568,7 @@ class DynamicBoardEmulator:
         for msg in self._splitter.feed(bytes(data)):
             self.commands_received += 1
             with self._lock:
-                self._last_host_t = time.monotonic()
+                self._last_host_sample = self._sample
                 reply = self._handle(msg)
             if reply is not None:
                 self._send(reply)
