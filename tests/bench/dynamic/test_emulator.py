@@ -183,3 +183,24 @@ def test_true_parameters_are_the_plant_it_runs(make_board: MakeBoard) -> None:
     tau = np.array(truth["spring"]["torque_nm"])
     np.testing.assert_allclose(np.gradient(tau, d)[5:-5], k[5:-5], rtol=0.02)
     assert truth["stop"]["travel_rad"] == pytest.approx(math.radians(10.0), rel=0.5)
+
+
+@pytest.mark.parametrize(("tx_buffer", "lost"), [(65536, False), (2048, True)])
+def test_a_host_that_pauses_loses_frames_only_beyond_the_boards_buffer(
+    make_board: MakeBoard, tx_buffer: int, lost: bool
+) -> None:
+    emu = make_board(tx_buffer_bytes=tx_buffer)
+    sp = P.PacketSplitter()
+    frames: list[P.Frame] = []
+    with serial.Serial(emu.path, timeout=0.05) as port:
+        end = time.monotonic() + 0.2
+        while time.monotonic() < end:
+            frames += [m for m in sp.feed(port.read(4096)) if isinstance(m, P.Frame)]
+        time.sleep(0.6)  # 1200 frames, 44 kB: beyond the pty's 20 kB, within 64 kB
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            frames += [m for m in sp.feed(port.read(65536)) if isinstance(m, P.Frame)]
+    gaps = np.diff([f.seq for f in frames]) - 1
+    assert sp.bad_packets == 0  # whole packets are dropped, never halves
+    assert (gaps.sum() > 0) == lost
+    assert (emu.tx_overflows > 0) == lost and emu.tx_overflows == gaps.sum()

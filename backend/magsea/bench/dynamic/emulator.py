@@ -78,9 +78,10 @@ class DynamicEmulatorConfig:
     setpoint_buffer: int = 8192
     seed: int | None = None
     wake_interval_s: float = 0.002
-    #: How long a frame waits for room on the line before it is dropped (a board's
-    #: transmit buffer: about 18 kB at 2 kHz).
-    write_timeout_s: float = 0.25
+    #: The board's transmit buffer in RAM: packets wait there while the host does not
+    #: read; a packet that does not fit is dropped whole (64 kB: 0.9 s of frames at
+    #: 2 kHz, a quarter of a K64F's SRAM; the pty itself holds about 20 kB more).
+    tx_buffer_bytes: int = 65536
     identity: PortIdentity = DYNAMIC_EMULATOR_IDENTITY
     #: Default board limits (current in A, deflection in rad; None: from the plant).
     current_limit_a: float | None = None
@@ -102,6 +103,8 @@ class DynamicEmulatorConfig:
             raise input_error("load_counts_per_nm", "be within [10, 1e6]", self.load_counts_per_nm)
         if not 0.0002 <= self.wake_interval_s <= 0.05:
             raise input_error("wake_interval_s", "be within [0.0002, 0.05] s", self.wake_interval_s)
+        if not 1024 <= self.tx_buffer_bytes <= 1 << 24:
+            raise input_error("tx_buffer_bytes", "be within [1024, 16777216]", self.tx_buffer_bytes)
         if not 16 <= self.setpoint_buffer <= 1 << 20:
             raise input_error("setpoint_buffer", "be within [16, 1048576]", self.setpoint_buffer)
 
@@ -199,6 +202,8 @@ class DynamicBoardEmulator:
         self.frames_sent = 0
         self.frames_dropped = 0
         self.packets_dropped = 0
+        self.tx_overflows = 0  # frames dropped because the transmit buffer was full
+        self._tx = bytearray()
         self.max_lateness_s = 0.0
         self.commands_received = 0
         self._drop_next = 0
@@ -275,6 +280,8 @@ class DynamicBoardEmulator:
             master, slave = self._master, self._slave
             self._master = self._slave = None
             self._path = None
+        with self._write_lock:
+            self._tx.clear()
         for fd in (master, slave):
             if fd is not None:
                 with contextlib.suppress(OSError):
@@ -392,6 +399,7 @@ class DynamicBoardEmulator:
         done = 0  # frames computed since t0
         while not self._stop.is_set():
             self._read_commands()
+            self._flush_tx()
             now = time.monotonic()
             due = int((now - t0) / period) + 1 - done
             if due <= 0:
@@ -399,21 +407,21 @@ class DynamicBoardEmulator:
                 continue
             self.max_lateness_s = max(self.max_lateness_s, now - (t0 + (done + 0.0) * period))
             due = min(due, max(1, int(0.05 * cfg.rate_hz)))
-            out = bytearray()
             with self._lock:
                 for _ in range(due):
                     frame, events = self._sample_once()
                     if self._drop_next > 0 or self._paused.is_set():
                         self._drop_next = max(self._drop_next - 1, 0)
                         self.frames_dropped += 1
-                    else:
-                        out += P.encode(frame)
+                    elif self._queue_tx(P.encode(frame)):
                         self.frames_sent += 1
+                    else:
+                        self.frames_dropped += 1
+                        self.tx_overflows += 1
                     for ev in events:
-                        out += P.encode(ev)
+                        self._queue_tx(P.encode(ev))
             done += due
-            if out:
-                self._write(bytes(out))
+            self._flush_tx()
             sleep = t0 + (done + cfg.wake_interval_s * cfg.rate_hz) * period - time.monotonic()
             if sleep > 0:
                 self._stop.wait(min(sleep, cfg.wake_interval_s))
@@ -661,28 +669,32 @@ class DynamicBoardEmulator:
         self._write(P.encode(msg))
 
     def _write(self, data: bytes) -> bool:
+        """Queue whole packets for the line and send what the line takes now."""
+        ok = self._queue_tx(data)
+        self._flush_tx()
+        return ok
+
+    def _queue_tx(self, data: bytes) -> bool:
         with self._write_lock:
-            deadline = time.monotonic() + self.config.write_timeout_s
-            view = memoryview(data)
-            while view:
-                master = self._master
-                if master is None:
-                    self.packets_dropped += 1
-                    return False
-                try:
-                    n = os.write(master, view)
-                    view = view[n:]
-                except BlockingIOError:
-                    remaining = deadline - time.monotonic()
-                    if remaining <= 0:
-                        self.packets_dropped += 1
-                        return False
-                    with contextlib.suppress(OSError, ValueError):
-                        select.select([], [master], [], min(remaining, 0.005))
-                except OSError:
-                    self.packets_dropped += 1
-                    return False
+            if self._master is None or len(self._tx) + len(data) > self.config.tx_buffer_bytes:
+                self.packets_dropped += 1
+                return False
+            self._tx += data
             return True
+
+    def _flush_tx(self) -> None:
+        with self._write_lock:
+            master = self._master
+            if master is None or not self._tx:
+                return
+            try:
+                n = os.write(master, self._tx)
+            except BlockingIOError:
+                return
+            except OSError:
+                self._tx.clear()
+                return
+            del self._tx[:n]
 
 
 P_COUNTS_MIN = -(1 << 23)
