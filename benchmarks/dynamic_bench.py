@@ -175,6 +175,7 @@ def main() -> None:
             )
             for i in range(min(20000, cols["seq"].size))
         ]
+        last_error = bench.last_error
         bench.stop()
         engine.dispose()
         print(f"== acquisition: torque chirp 1..200 Hz, {args.duration:g} s at {rate} Hz")
@@ -190,6 +191,8 @@ def main() -> None:
             f"lateness max {lateness * 1e3:.1f} ms; "
             f"reading the run back {t_read:.2f} s"
         )
+        if last_error:
+            print(f"bench error: {last_error}")
         print(f"wall {wall:.2f} s, process CPU {proc:.2f} s ({proc / wall:.1%} of one core)")
         per = {k: after.get(k, 0.0) - before.get(k, 0.0) for k in after}
         host = 0.0

@@ -257,6 +257,7 @@ class DynamicBench:
         self._emulator: DynamicBoardEmulator | None = None
         self._port: str | None = None
         self._run: _Run | None = None
+        self._runs: dict[int, _Run] = {}  # recent runs by id, until finished and replaced
         self._queue: queue.Queue[tuple[_Run | None, dict[str, Any]] | None] = queue.Queue()
         self._writer: threading.Thread | None = None
         self._stop = threading.Event()
@@ -488,6 +489,10 @@ class DynamicBench:
             )  # fmt: skip
             run = _Run(run_id, request, limits, sp)
             self._run = run
+            self._runs[run_id] = run
+            for old_id in list(self._runs)[:-8]:  # keep the last few for wait_run
+                if self._runs[old_id].finished.is_set():
+                    del self._runs[old_id]
         threading.Thread(
             target=self._run_loop, args=(run,), name="magsea-dyn-run", daemon=True
         ).start()
@@ -509,11 +514,10 @@ class DynamicBench:
         return run.id
 
     def wait_run(self, run_id: int, timeout_s: float) -> bool:
-        """Wait until the run has finished (stored, status written)."""
-        run = self._run
-        if run is None or run.id != run_id:
-            return True
-        return run.finished.wait(timeout_s)
+        """Wait until the run has finished (every frame stored, its status written)."""
+        with self._lock:
+            run = self._runs.get(run_id)
+        return True if run is None else run.finished.wait(timeout_s)
 
     def _trip(self, run: _Run, reason: str, message: str) -> None:
         """Motor off now (no waiting), and end the run as tripped."""
