@@ -193,6 +193,47 @@ def test_rows_stream_in_order_with_a_bounded_window(proto):
     assert most <= 3
 
 
+def test_physics_curves_are_shared_once_or_handed_per_chunk_beyond_the_limit(monkeypatch):
+    """A sharing executor gets all curves once; with more sizes than SHARE_SIZES_MAX each
+    chunk carries only its own designs' curves. The rows are the inline ones either way."""
+    import magsea.core.sweep as sweep_module
+
+    base = get_preset("okken2021-prototype-physics")
+    spec = SweepSpec(base=base, force_model="physics",
+                     grid={"magnet_height_m": [0.008, 0.010, 0.012], "n_arms": [2, 3]})  # fmt: skip
+
+    class Sharing:
+        window = 4
+
+        def __init__(self, pool: cf.Executor) -> None:
+            self.pool, self.shared, self.chunks = pool, [], []
+
+        def share(self, value):
+            self.shared.append(value)
+            return value
+
+        def share_many(self, values):
+            return list(values)
+
+        def submit(self, fn, *args):
+            if fn is sweep_module._evaluate_chunk:
+                self.chunks.append(args)
+            return self.pool.submit(fn, *args)
+
+    inline = run_sweep(spec).rows
+    with cf.ThreadPoolExecutor(2) as pool:
+        once = Sharing(pool)
+        assert run_sweep(spec, executor=once, chunk_size=2).rows == inline
+        [curves] = once.shared
+        assert len(curves) == 3 and all(args[2] is curves for args in once.chunks)
+        monkeypatch.setattr(sweep_module, "SHARE_SIZES_MAX", 2)
+        each = Sharing(pool)
+        assert run_sweep(spec, executor=each, chunk_size=2).rows == inline
+        assert each.shared == []
+        # grid order: n_arms varies fastest, so each chunk of 2 holds one height
+        assert [len(args[2]) for args in each.chunks] == [1, 1, 1]
+
+
 def test_progress_reaches_one_and_cancel_stops(proto):
     spec = SweepSpec(base=proto, grid={"free_travel_rad": iter_values(0.05, 0.3, 100)})
     seen: list[float] = []

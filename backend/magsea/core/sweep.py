@@ -53,7 +53,8 @@ sweep of a million designs never holds all of them outside the caller. On an exe
 that is not the calling thread, the physics curves are computed there too, one task per
 magnet size, and an executor with ``share(value)`` (:class:`SharingExecutor`; Dask's
 scatter) receives them once, so the chunks refer to one shared copy instead of carrying
-the curves each.
+the curves each (up to :data:`SHARE_SIZES_MAX` sizes; beyond, and on other executors,
+each chunk carries the curves of its own designs only).
 """
 
 from __future__ import annotations
@@ -145,6 +146,12 @@ class SharingExecutor(Executor, Protocol):
         """:meth:`share` of each value, in one exchange with the workers."""
         ...
 
+
+#: Most magnet sizes a physics sweep shares with the workers as one scattered copy of all
+#: its curves (about 1.1 kB each: 11 MB per worker at the limit). A sweep with more
+#: sizes (nearly a size per design) hands each chunk the curves of its own designs, so no
+#: worker holds every curve.
+SHARE_SIZES_MAX = 10_000
 
 #: Chunks in flight on an executor without a ``window`` of its own: enough to keep every
 #: local core busy while finished chunks are collected.
@@ -1113,6 +1120,7 @@ def _iter_sweep(
 ) -> Iterator[list[dict[str, Any]]]:
     n_chunks = math.ceil(spec.size / chunk_size)
     physics: Any = None  # the curves, or the executor's handle of them
+    subset = False
     share = 0.0  # of the progress taken by the physics curves
     if spec.force_model == "physics":
         share = 0.9
@@ -1123,8 +1131,10 @@ def _iter_sweep(
 
         reach = _size_reach(spec, _param_chunks(spec, chunk_size))
         physics = _curves_of(reach, progress=size_progress, cancel=is_cancelled, executor=executor)
-        if isinstance(executor, SharingExecutor):
+        if isinstance(executor, SharingExecutor) and len(physics) <= SHARE_SIZES_MAX:
             physics = executor.share(physics)
+        elif executor is not None and not isinstance(executor, InlineExecutor):
+            subset = True  # each chunk carries the curves of its own designs only
     own_pool = None
     if executor is None:
         if n_chunks > 2 and spec.force_model == "scaled":
@@ -1135,7 +1145,11 @@ def _iter_sweep(
             executor = InlineExecutor()
     try:
         calls = (
-            (_evaluate_chunk, (spec, chunk, physics)) for chunk in _param_chunks(spec, chunk_size)
+            (
+                _evaluate_chunk,
+                (spec, chunk, _curves_for(spec, chunk, physics) if subset else physics),
+            )
+            for chunk in _param_chunks(spec, chunk_size)
         )
         for done, rows in enumerate(_in_order(executor, calls, cancel=is_cancelled), start=1):
             yield rows
@@ -1146,6 +1160,17 @@ def _iter_sweep(
     finally:
         if own_pool is not None:
             own_pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _curves_for(
+    spec: SweepSpec,
+    chunk: Sequence[tuple[int, Mapping[str, Any]]],
+    curves: Mapping[SizeKey, ForceCurve],
+) -> dict[SizeKey, ForceCurve]:
+    """The curves the feasible designs of a chunk use."""
+    cols = _resolve_columns(spec, [p for _, p in chunk])
+    keys = _size_keys(cols)
+    return {keys[j]: curves[keys[j]] for j in np.flatnonzero(_feasible(cols))}
 
 
 def _in_order(
