@@ -14,6 +14,7 @@ import pytest
 from tests.conftest import require_optional, wait_until
 
 from magsea.core.encoding import plain
+from magsea.core.optimize import optimize, optimize_from_dict
 from magsea.core.presets import DEFAULT_PRESET, get_preset
 from magsea.core.sweep import SweepSpec, run_sweep
 
@@ -101,7 +102,7 @@ def test_dask_settings_are_checked_at_start(overrides, field) -> None:
 
 @pytest.mark.slow
 @pytest.mark.xdist_group("dask")
-def test_sweep_jobs_run_on_an_embedded_dask_cluster(
+def test_sweep_and_optimisation_jobs_run_on_an_embedded_dask_cluster(
     make_client: Callable, wait_final: Callable
 ) -> None:
     require_optional("dask distributed", "MAGSEA_REQUIRE_DASK", module="distributed")
@@ -130,6 +131,15 @@ def test_sweep_jobs_run_on_an_embedded_dask_cluster(
     assert big["summary"]["storage"] == "parquet" and big["summary"]["engine"]["engine"] == "dask"
     exported = client.get(f"{scaled['url']}/export.csv").text
     assert exported == _expected().to_csv()
+    # an optimisation job on the same cluster: the local engine's front for the seed
+    body = {"objectives": ["min:element_mass_kg", "max:torque_range_nm"], "budget": 60,
+            "population": 20, "seed": 3, "check_3d": 0}  # fmt: skip
+    optimisation = client.post("/api/optimisations", json=body).json()
+    result = wait_final(client, optimisation["url"], timeout_s=90)
+    assert result["status"] == "done", result
+    expected = optimize(optimize_from_dict(get_preset(DEFAULT_PRESET), body)).to_dict()
+    for key in ("front", "closest", "history"):
+        assert result["result"][key] == json.loads(json.dumps(expected[key])), key
     assert len({p.pid for p in workers()} - before) == 2
     client.__exit__(None, None, None)  # the app's shutdown closes the cluster
     wait_until(lambda: not ({p.pid for p in workers()} - before), timeout_s=15)

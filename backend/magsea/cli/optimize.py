@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from typing import Any
 
@@ -92,7 +91,7 @@ def _progress(fraction: float) -> None:
 
 def cmd_optimize(args: argparse.Namespace) -> int:
     """Run an optimisation and print its front (a table, or JSON with ``--json``)."""
-    from magsea.compute.engines import engine_config, open_executor
+    from magsea.compute.engines import engine_config, generation_chunk, open_executor
     from magsea.core.optimize import optimize, optimize_from_dict
     from magsea.core.presets import get_preset
 
@@ -117,7 +116,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         if executor is None:
             result = optimize(spec, progress=progress)
         else:  # a generation in chunks enough to keep every worker busy
-            chunk = max(1, math.ceil(spec.population / getattr(executor, "window", 2)))
+            chunk = generation_chunk(spec.population, executor)
             result = optimize(spec, progress=progress, executor=executor, chunk_size=chunk)
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)

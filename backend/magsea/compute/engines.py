@@ -22,6 +22,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import logging
+import math
 import os
 import re
 import threading
@@ -315,6 +316,20 @@ class Compute:
             self._dask.close()
 
 
+def generation_chunk(population: int, executor: Executor) -> int:
+    """Designs per chunk so that one generation of ``population`` fills the executor's
+    window (every worker busy), for :func:`magsea.core.optimize.optimize`.
+
+    Examples
+    --------
+    >>> class Two:
+    ...     window = 4
+    >>> generation_chunk(40, Two())
+    10
+    """
+    return max(1, math.ceil(population / max(1, int(getattr(executor, "window", 2)))))
+
+
 @contextmanager
 def open_executor(config: EngineConfig) -> Iterator[Executor | None]:
     """The executor of ``config`` for the length of a ``with`` block (None: local, the
@@ -328,5 +343,5 @@ def open_executor(config: EngineConfig) -> Iterator[Executor | None]:
 
 __all__ = (
     "ENGINES", "SCHEDULER_ENV", "Compute", "DaskEngine", "DaskExecutor", "EngineConfig",
-    "engine_config", "open_executor",
+    "engine_config", "generation_chunk", "open_executor",
 )  # fmt: skip

@@ -6,7 +6,7 @@ from typing import Any
 
 from fastapi import APIRouter, BackgroundTasks, Response, WebSocket
 
-from magsea.api.deps import DbDep, JobsDep, SettingsDep
+from magsea.api.deps import ComputeDep, DbDep, JobsDep, SettingsDep
 from magsea.api.jobs import cancel_or_delete, watch_job
 from magsea.api.schemas.common import Accepted, Id, errors
 from magsea.api.schemas.optimisations import (
@@ -31,11 +31,13 @@ def create_optimisation(
     body: OptimisationCreate,
     db: DbDep,
     jobs: JobsDep,
+    compute: ComputeDep,
     settings: SettingsDep,
     background: BackgroundTasks,
 ) -> Accepted:
     """Validate an optimisation, store it and queue it; poll it or watch its websocket."""
-    return start_optimisation(body, db, jobs, settings.max_optimisation_evaluations, background)
+    limit = settings.max_optimisation_evaluations
+    return start_optimisation(body, db, jobs, compute, limit, background)
 
 
 @router.get("/optimisations", summary="List optimisations, newest first")

@@ -12,6 +12,7 @@ from magsea.api.jobs import JobContext, JobManager, Store, accepted
 from magsea.api.schemas.common import Accepted
 from magsea.api.schemas.optimisations import OptimisationCreate
 from magsea.api.services.designs import build_design, requirement_set
+from magsea.compute.engines import Compute, generation_chunk
 from magsea.core.grades import GRADE_NAMES
 from magsea.core.optimize import (
     DEFAULT_RANGES,
@@ -80,10 +81,27 @@ def _optimise_in_child(spec: OptimizeSpec, *, progress: Callable[[float], None])
     return optimize(spec, progress=progress).to_dict()
 
 
-def optimisation_work(optimisation_id: int, spec: OptimizeSpec) -> Any:
+def _optimise_on_cluster(ctx: JobContext, spec: OptimizeSpec, compute: Compute) -> dict:
+    # The job thread drives pymoo; the designs and the new magnet sizes of each generation
+    # are evaluated on the cluster, cancel checked between chunks and generations.
+    executor = compute.executor()
+    assert executor is not None
+    chunk = generation_chunk(spec.population, executor)
+    result = optimize(
+        spec, progress=ctx.progress, cancel=ctx.cancelled, executor=executor, chunk_size=chunk
+    )
+    return result.to_dict()
+
+
+def optimisation_work(optimisation_id: int, spec: OptimizeSpec, compute: Compute) -> Any:
+    """The job of a stored optimisation, on the engine of the settings."""
+
     def work(ctx: JobContext) -> Store:
         ctx.progress(0.0)
-        result = ctx.run_in_process(_optimise_in_child, spec)
+        if compute.name == "dask":
+            result = _optimise_on_cluster(ctx, spec, compute)
+        else:
+            result = ctx.run_in_process(_optimise_in_child, spec)
 
         def store(db: Session) -> None:
             repo.set_optimisation_result(db, optimisation_id=optimisation_id, result=result)
@@ -97,13 +115,13 @@ def start_optimisation(
     body: OptimisationCreate,
     db: Session,
     jobs: JobManager,
+    compute: Compute,
     max_evaluations: int,
     background: BackgroundTasks,
 ) -> Accepted:
     """Validate an optimisation, store it and queue it on the long lane."""
     spec, stored = optimisation_spec(db, body, max_evaluations)
     record = repo.create_optimisation(db, spec=stored, budget=spec.budget, name=body.name)
-    background.add_task(
-        jobs.submit, "optimisation", record.id, optimisation_work(record.id, spec), "long"
-    )
+    work = optimisation_work(record.id, spec, compute)
+    background.add_task(jobs.submit, "optimisation", record.id, work, "long")
     return accepted("optimisation", record.id)
