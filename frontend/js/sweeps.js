@@ -42,6 +42,7 @@ const state = {
   baseDesign: null,
   spec: null,
   limit: null, // the server's MAGSEA_MAX_SWEEP_DESIGNS, from /api/meta
+  blockStart: 0, // first row of the block of rows held (sweeps of more than BLOCK_ROWS)
   sort: { key: null, dir: 1 },
 };
 
@@ -309,21 +310,52 @@ function fillColumnSelects(columns) {
   for (const f of rangeFilters) fillColumnSelect(f.column, columns, "", { blank: "(no range)" });
 }
 
-async function fetchRows(id) {
+// Rows the page holds at a time: a larger sweep (its rows in a Parquet file on the
+// server) is shown a block at a time, paged with the block buttons.
+export const BLOCK_ROWS = 20000;
+const PAGE = 1000;
+
+async function fetchRows(id, start) {
   const rows = [];
   let sweep;
-  for (let offset = 0; ; offset += 1000) {
-    sweep = await api.get(`/api/sweeps/${id}?offset=${offset}&limit=1000`);
+  for (let offset = start; offset < start + BLOCK_ROWS; offset += PAGE) {
+    const limit = Math.min(PAGE, start + BLOCK_ROWS - offset);
+    sweep = await api.get(`/api/sweeps/${id}?offset=${offset}&limit=${limit}`);
     rows.push(...sweep.rows);
-    if (sweep.rows.length < 1000 || rows.length >= sweep.n_rows) break;
+    if (sweep.rows.length < limit || start + rows.length >= sweep.n_rows) break;
   }
   return { sweep, rows };
 }
 
-async function showResults(id) {
+const blockButtons = {
+  previous: document.getElementById("block-previous"),
+  next: document.getElementById("block-next"),
+};
+
+function describeBlock(sweep, start, count) {
+  const total = sweep.n_rows;
+  const block = document.getElementById("block-text");
+  const paged = total > BLOCK_ROWS;
+  document.getElementById("block-pager").hidden = !paged;
+  block.textContent = paged
+    ? `designs ${start + 1}–${start + count} of ${total}: the plot, filters and table show this block`
+    : "";
+  blockButtons.previous.disabled = start === 0;
+  blockButtons.next.disabled = start + count >= total;
+}
+
+function engineText(summary) {
+  if (!summary || !summary.engine) return "";
+  const e = summary.engine;
+  const where = e.engine === "dask" ? `Dask (${e.cluster}${e.workers ? `, ${e.workers} workers` : ""})` : "local";
+  return `; ran on ${where}${summary.storage === "parquet" ? ", rows in a Parquet file" : ""}`;
+}
+
+async function showResults(id, start = 0) {
   try {
-    const { sweep, rows } = await fetchRows(id);
+    const { sweep, rows } = await fetchRows(id, start);
     state.sweepId = id;
+    state.blockStart = start;
     setAddress(id);
     state.rows = rows;
     state.spec = sweep.spec;
@@ -331,22 +363,33 @@ async function showResults(id) {
     const columns = Object.keys(rows[0] || {}).filter((k) => k !== "index" && isNumericColumn(rows, k));
     state.columns = columns;
     fillColumnSelects(columns);
-    const passed = rows.filter((r) => r.all_passed).length;
+    // counts of the whole sweep: the server's summary when it has one, else the rows here
+    const summary = sweep.summary;
+    const total = sweep.n_rows;
+    const passed = summary ? summary.n_passed : rows.filter((r) => r.all_passed).length;
     const infeasible = rows.filter((r) => !r.feasible);
+    const nInfeasible = total - sweep.n_feasible;
     document.getElementById("result-summary").textContent =
-      `sweep #${id}: ${rows.length} designs, ${passed} meet every requirement, ${infeasible.length} infeasible`;
-    const flagged = rows.filter((r) => r.force_model_note).length;
+      `sweep #${id}: ${total} designs, ${passed} meet every requirement, ${nInfeasible} infeasible` +
+      engineText(summary);
+    const flagged = summary ? summary.n_flagged : rows.filter((r) => r.force_model_note).length;
     document.getElementById("force-model-note").textContent = flagged
-      ? `${flagged} of ${rows.length} designs have magnets not shaped like the base magnet: the scaled ` +
+      ? `${flagged} of ${total} designs have magnets not shaped like the base magnet: the scaled ` +
         "force model's stiffness can be off by tens of percent for them. " +
         "Run the sweep again with the force model physics for numbers to build from."
       : "";
+    describeBlock(sweep, start, rows.length);
     renderInfeasible(infeasible);
     renderResults();
   } catch (err) {
     showError(err);
   }
 }
+
+blockButtons.previous.addEventListener("click", () =>
+  showResults(state.sweepId, Math.max(0, state.blockStart - BLOCK_ROWS)),
+);
+blockButtons.next.addEventListener("click", () => showResults(state.sweepId, state.blockStart + BLOCK_ROWS));
 
 function renderInfeasible(rows) {
   const tbody = document.querySelector("#infeasible-table tbody");
