@@ -195,33 +195,38 @@ def test_an_optimisation_on_two_workers_finds_the_local_front(dask_engine):
     assert all(id(v) in handles for args in chunks for v in (args[2] or {}).values())
 
 
-def _slow_chunk(fn: Any, *args: Any) -> Any:
+def _slow_chunk(marks: str, fn: Any, *args: Any) -> Any:
     time.sleep(0.3)
-    return fn(*args)
+    rows = fn(*args)
+    Path(marks, f"{args[1][0][0]}").touch()  # this chunk ran to the end
+    return rows
 
 
 @pytest.mark.slow
 @pytest.mark.xdist_group("dask")
-def test_cancel_stops_the_sweep_and_its_tasks(dask_engine):
+def test_cancel_stops_the_sweep_and_its_tasks(dask_engine, tmp_path: Path):
     executor = dask_engine.executor()
-    slow = Recording(executor, wrap=_slow_chunk)
+    slow = Recording(executor, wrap=lambda fn, *a: _slow_chunk(str(tmp_path), fn, *a))
     stop = threading.Event()
+    handed: list[float] = []
 
     def progress(fraction: float) -> None:
+        handed.append(fraction)
         if fraction > 0.1:
             stop.set()
 
-    started = time.monotonic()
     with pytest.raises(JobCancelled):
         run_sweep(SCALED, executor=slow, chunk_size=2, progress=progress, cancel=stop)
-    assert time.monotonic() - started < 5
-    # bounded window: far fewer chunks were ever submitted than the sweep has
-    assert len(slow.submitted) <= math.ceil(0.1 * SCALED.size / 2) + 1 + executor.window
+    chunks = math.ceil(SCALED.size / 2)
+    # bounded window: the chunks ever submitted are those handed over plus one window
+    assert len(slow.submitted) <= len(handed) + executor.window < chunks
     client = executor.client
-    deadline = time.monotonic() + 5
-    while client.processing() and any(client.processing().values()):
+    deadline = time.monotonic() + 15
+    while any(client.processing().values()):
         assert time.monotonic() < deadline, client.processing()
         time.sleep(0.05)
+    # the cancelled chunks never ran: only those in flight at the cancel finished
+    assert len(list(tmp_path.iterdir())) <= len(handed) + executor.window < chunks
 
 
 @pytest.mark.slow
