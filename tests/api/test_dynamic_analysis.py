@@ -94,3 +94,17 @@ def test_analysis_errors_name_their_field(
     bad = client.post(f"/api/dynamic/runs/{run_id}/identify", json={"spring_degree": 12})
     check_error(bad, 422, field="spring_degree")
     client.post("/api/dynamic/disconnect")
+
+
+def test_frames_in_a_limit_are_reported() -> None:
+    import numpy as np
+
+    from magsea.api.services.dynamic_analysis import _limit_notes
+    from magsea.bench.dynamic import protocol as P
+
+    flags = np.zeros(1000, dtype=np.int64)
+    flags[:300] |= P.FLAG_CURRENT_LIMITED
+    flags[:5] |= P.FLAG_VOLTAGE_LIMITED  # 0.5 %: below the note's 1 %
+    notes = _limit_notes(flags)
+    assert len(notes) == 1 and notes[0].startswith("30 % of the frames were current-limited")
+    assert _limit_notes(np.zeros(10, dtype=np.int64)) == []

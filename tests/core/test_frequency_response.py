@@ -157,6 +157,7 @@ def test_bad_estimator_settings_name_their_field():
     assert err.value.field == "segment_samples"
 
 
+@pytest.mark.slow
 def test_hardware_bandwidth_agrees_with_the_simulators_swept_sine_estimate():
     """Two estimators of one simulated loop: H1 of a chirp sequence at the board's rate
     and the simulator's own swept-sine demodulation (tracking scenario)."""
@@ -186,3 +187,24 @@ def test_hardware_bandwidth_agrees_with_the_simulators_swept_sine_estimate():
     d = out.to_dict()
     assert d["measured"]["bandwidth_hz"] == pytest.approx(bw)
     assert len(d["simulated"]["frequency_hz"]) == len(d["simulated"]["magnitude_db"])
+
+
+@pytest.mark.slow
+def test_a_saturating_prbs_has_no_coherent_response_and_a_small_one_has():
+    """A 1 Nm PRBS at 2 kHz drives the hardware current into its 15 A limit about half of
+    the time: the loop is not linear and no bin is coherent; at 0.2 Nm it is linear."""
+    aset = assumption_set("hardware")
+    spring = aset.spring()
+    plant = aset.plant("nonlinear", spring)
+    ctrl = aset.controller("scheduled", spring=spring, sample_rate_hz=2000.0)
+    out = {}
+    for amplitude in (1.0, 0.2):
+        ex = Excitation("prbs", sample_rate_hz=2000, duration_s=3.0, amplitude_nm=amplitude,
+                        offset_nm=2.0, prbs_order=9)  # fmt: skip
+        res = predict(plant, ctrl, ex)
+        n = ex.n_samples
+        s = res.series
+        h = analyse(ex, s["time_s"][:n], s["reference_nm"][:n], s["torque_nm"][:n]).measured
+        out[amplitude] = (res.metrics["limits"]["current_limited_pct"], np.mean(h.coherent))
+    assert out[1.0][0] > 20 and out[1.0][1] < 0.2
+    assert out[0.2][0] == 0 and out[0.2][1] > 0.95

@@ -23,7 +23,8 @@ against the gain of the lowest coherent bins; its confidence interval is where t
 lower and the upper gain bound cross the same level.
 
 A multisine analysed over whole periods with a rectangular window has no leakage: the
-estimate is then taken at its excited lines only. A step is analysed in the time
+estimate is then taken at its excited lines only (the first period, which holds the
+start's transient, is left out when there are at least four). A step is analysed in the time
 domain (:func:`magsea.core.response.step_metrics`).
 
 The simulator's prediction of the same experiment (:func:`predict`) runs the set-point
@@ -659,6 +660,9 @@ def analyse(
     if excitation.kind in ("multisine", "prbs") and kw.get("window") == "boxcar":
         period = int(kw["segment_samples"])
         i0 = int(math.ceil(i0 / period) * period)  # whole periods
+        if i0 == 0 and x.size >= 4 * period:  # the first holds the start's transient
+            i0 = period
+            notes.append("the first period (the start's transient) is left out")
     measured = estimate_h1(x[i0:], y[i0:], fs, **kw)
     simulated_fr = comparison = None
     if sim is not None:

@@ -36,6 +36,7 @@ from magsea.api.jobs import JobContext, JobManager, Lane, Store, accepted_respon
 from magsea.api.schemas.dynamic_analysis import AnalysisIn, IdentifyIn, IdentifyOptions
 from magsea.api.services.dynamic import frames_si
 from magsea.api.services.simulations import store_result
+from magsea.bench.dynamic import protocol as P
 from magsea.core.assumptions import AssumptionSet, assumption_set
 from magsea.core.encoding import plain
 from magsea.core.excitation import Excitation, parse_excitation
@@ -122,6 +123,7 @@ def run_signals(db: Session, *, run_id: int, data_dir: Path) -> RunSignals:
         notes.append(f"the run ended {run.status} ({run.message or run.trip_reason or ''})")
     if run.frames_lost:
         notes.append(f"{run.frames_lost} frame(s) lost on the link")
+    notes.extend(_limit_notes(np.asarray(si["flags"], dtype=np.int64)))
     sample = np.asarray(si["sample"], dtype=np.int64)
     # the set-point and current of frames 1..n-1 with the state read at the end of 0..n-2
     t = sample[lag:] / float(run.rate_hz)
@@ -144,6 +146,29 @@ def run_signals(db: Session, *, run_id: int, data_dir: Path) -> RunSignals:
         controller_uploaded=run.controller is not None,
         notes=tuple(notes),
     )
+
+
+#: Frame flags under which the loop is not the linear one an FRF describes.
+_NONLINEAR_FLAGS = {
+    "current-limited": P.FLAG_CURRENT_LIMITED,
+    "voltage-limited": P.FLAG_VOLTAGE_LIMITED,
+    "in contact with the stop": P.FLAG_STOP_CONTACT,
+}
+
+
+def _limit_notes(flags: np.ndarray) -> list[str]:
+    """Notes on the share of frames where a limit or the stop acted (a saturated loop has
+    no frequency response: lower the amplitude)."""
+    out = []
+    for words, bit in _NONLINEAR_FLAGS.items():
+        share = 100.0 * float(np.mean((flags & bit) != 0)) if flags.size else 0.0
+        if share >= 1.0:
+            out.append(
+                f"{share:.0f} % of the frames were {words}: the loop was not linear there, "
+                "so the frequency response and the identification describe it poorly; "
+                "lower the amplitude"
+            )
+    return out
 
 
 def _identify(sig: RunSignals, options: IdentifyOptions) -> Identification:
@@ -248,6 +273,11 @@ def _analysis_in_child(
             "controller": ctrl.label,
             "compute_time_s": simulated.compute_time_s,
         }
+        limits = simulated.metrics.get("limits") or {}
+        for key, words in (("current_limited_pct", "current-limited"),
+                           ("voltage_limited_pct", "voltage-limited")):  # fmt: skip
+            if (limits.get(key) or 0.0) >= 1.0:
+                notes.append(f"the prediction is {words} {limits[key]:.0f} % of the time")
         if sig.controller_uploaded:
             notes.append(
                 "the run uploaded its own controller; the prediction uses the board's "
