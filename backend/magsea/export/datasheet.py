@@ -789,6 +789,11 @@ def render_html(data: dict[str, Any]) -> str:
     table = [[s["stiffness_nm_per_rad"][i], s["n1"][i], s["n2"][i], s["fraction_n2"][i],
               s["n_ff"][i]] for i in idx]  # fmt: skip
     add("<h3>Continuous gain table</h3>" + _table(header, table))
+    add(
+        '<p class="muted">For the board: <code>magsea export-controller</code> writes this '
+        "controller (gain table, fraction fit and the spring's stiffness model) as C and JSON "
+        "with the same assumptions.</p>"
+    )
     disc = ctrl["discrete"]
     if disc:
         m_cols = [f"M{j + 1}" for j in range(len(disc["m"]))]
