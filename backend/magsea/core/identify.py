@@ -577,6 +577,12 @@ class Identification:
                     "bins of the excited band with transient terms, scipy least_squares; "
                     "1-sigma Jacobian covariance"
                 ),
+                "uncertainty": (
+                    "statistical only (the residuals' scatter through the Jacobian): biases "
+                    "from encoder quantisation in the regressors, a moving output or "
+                    "unmodelled dynamics are not in it and can be larger (about 1 % of J "
+                    "on the emulator's 4096-count motor encoder)"
+                ),
                 "notes": list(self.notes),
             }
         )
