@@ -47,7 +47,7 @@ def _open_offline(browser: object, path: Path) -> tuple[object, object, list[str
     return context, page, refused + errors
 
 
-def test_the_datasheet_opens_offline_with_its_figures_drawn(browser, tmp_path: Path) -> None:
+def test_the_datasheet_opens_offline_with_its_figures_drawn(browser, ui, tmp_path: Path) -> None:
     _, text = prototype_sheet()
     path = tmp_path / "datasheet.html"
     path.write_text(text, encoding="utf-8")
@@ -67,6 +67,7 @@ def test_the_datasheet_opens_offline_with_its_figures_drawn(browser, tmp_path: P
         )
         assert counts == [401, 401]
         assert page.locator("h1").inner_text() == "Okken (2021) prototype"
+        assert ui.serious_violations(page) == []  # axe-core, injected from its local copy
     finally:
         context.close()
 
