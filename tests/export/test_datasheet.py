@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import json
 import math
 import re
@@ -119,6 +120,17 @@ def test_every_number_traces_to_the_design_and_assumptions(sheet) -> None:
     # verdicts and the demagnetisation check are on the sheet as computed
     assert "Demagnetisation" in text and rep["demagnetisation"]["verdict"] in text
     assert "Not computed for this sheet" in text  # no 3-D check was given
+
+
+def test_the_sheet_carries_its_design_to_run_again(sheet, tmp_path: Path, capsys) -> None:
+    _, text = sheet
+    start = text.index('<pre id="design-json">') + len('<pre id="design-json">')
+    design_json = html.unescape(text[start : text.index("</pre>", start)])
+    path = tmp_path / "design.json"
+    path.write_text(design_json, encoding="utf-8")
+    assert main(["bom", "--design", str(path), "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again == build_bom(get_preset(PHYSICS)).to_dict()
 
 
 def test_a_given_3d_check_is_drawn_and_tabled(sheet) -> None:

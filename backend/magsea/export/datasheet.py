@@ -828,6 +828,13 @@ def render_html(data: dict[str, Any]) -> str:
     add(_table(["gap [m]", "force [N]"], [[g, v] for g, v in zip(
         fc.get("gaps_m", []), fc.get("forces_n", []), strict=False)]))  # fmt: skip
     add("</details>")
+    # the design as `magsea datasheet --design FILE` reads it (derived fields dropped)
+    derived = ("magnet_length_m", "beta_rad", "magnet_count", "model_basis", "model_basis_text")
+    design_json = json.dumps({k: v for k, v in design.items() if k not in derived}, indent=1)
+    add(
+        "<details><summary>The design as JSON (save as a file for <code>magsea datasheet "
+        f'--design FILE</code>)</summary><pre id="design-json">{_e(design_json)}</pre></details>'
+    )
     req = data["requirement_set"]["requirements"]
     add(
         _table(
