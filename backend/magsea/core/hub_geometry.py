@@ -46,11 +46,13 @@ a few ``c^2 H`` (below 1e-4 of a hub).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from magsea.errors import DesignError, input_error
 
@@ -227,6 +229,16 @@ def arc_pocket_half_span_rad(design: Any, geometry: HubGeometry) -> float:
     return min(half + c / r1, 0.5 * design.beta_rad)
 
 
+@functools.lru_cache(maxsize=4)
+def _gauss_legendre(n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Gauss-Legendre nodes and weights on [-1, 1], computed once per order (an
+    eigenvalue problem: recomputing it on every call dominated a physics sweep)."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    x.setflags(write=False)
+    w.setflags(write=False)
+    return x, w
+
+
 def _interface_area_and_moment(kind: str, geometry: HubGeometry) -> tuple[float, float]:
     """Area (m^2) and polar second moment (m^4) of the material an interface removes."""
     if kind == "bore_key":
@@ -236,7 +248,7 @@ def _interface_area_and_moment(kind: str, geometry: HubGeometry) -> tuple[float,
         if k > 0 and t > 0:
             # the keyway: the strip |x| <= k, y <= r + t, outside the bore
             area += 2 * k * (r + t) - (k * math.sqrt(r * r - k * k) + r * r * math.asin(k / r))
-            x, wts = np.polynomial.legendre.leggauss(64)
+            x, wts = _gauss_legendre(64)
             x, wts = k * x, k * wts
             y0 = np.sqrt(r * r - x * x)
             y1 = r + t
