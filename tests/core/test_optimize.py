@@ -22,6 +22,7 @@ from magsea.core.optimize import (
     _requirement_violations,
     optimize,
     optimize_from_dict,
+    random_search,
 )
 from magsea.core.presets import get_preset
 from magsea.core.requirements import (
@@ -256,3 +257,12 @@ def test_cli_refuses_bad_input_with_exit_2(capsys) -> None:
     assert main(["optimize", "--range", "n_arms=2"]) == 2
     assert "ranges.n_arms" in capsys.readouterr().err
     assert main(["optimize", "--objective", "max:colour"]) == 2
+
+
+def test_random_search_is_the_same_problem_drawn_at_random(base) -> None:
+    spec = OptimizeSpec(base=base, objectives=(MASS,), budget=80, population=20, seed=3,
+                        check_3d=0)  # fmt: skip
+    first, again = random_search(spec).to_dict(), random_search(spec).to_dict()
+    assert first == again
+    assert first["algorithm"] == "random search" and first["evaluations"] == 80
+    assert [h["evaluations"] for h in first["history"]] == [20, 40, 60, 80]

@@ -819,6 +819,8 @@ class OptimizeResult:
     curves_computed : int
         Physics force curves computed (one per magnet size).
     warnings : list of str
+    algorithm : str
+        What searched: the pymoo algorithm, or ``"random search"``.
     """
 
     spec: OptimizeSpec
@@ -831,13 +833,14 @@ class OptimizeResult:
     history: list[dict[str, Any]]
     curves_computed: int
     warnings: list[str]
+    algorithm: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (non-finite numbers become None)."""
         return plain(
             {
                 "spec": self.spec.to_dict(),
-                "algorithm": self.spec.algorithm_name,
+                "algorithm": self.algorithm or self.spec.algorithm_name,
                 "objectives": [o.to_dict() for o in self.spec.objectives],
                 "front": self.front,
                 "best": self.best,
@@ -916,26 +919,99 @@ def optimize(
     problem = _problem(spec, evaluator, archive)
     algorithm = _algorithm(spec)
     algorithm.setup(problem, termination=("n_eval", spec.budget), seed=spec.seed, verbose=False)
-    history: list[dict[str, Any]] = []
-    best_so_far: dict[str, float] = {}
-    passing = 0
-    seen = 0
+    history = _History(spec, archive, evaluator)
     while algorithm.has_next():
         evaluator.check_cancel()
         algorithm.next()
-        for row in archive[seen:]:
-            if row["all_passed"]:
-                passing += 1
-                for obj in spec.objectives:
-                    value = float(row[obj.metric])
-                    old = best_so_far.get(obj.text)
-                    better = old is None or (value < old if obj.sense == "min" else value > old)
-                    if better:
-                        best_so_far[obj.text] = value
-        seen = len(archive)
-        history.append(
-            {"evaluations": evaluator.evaluations, "passing": passing, "best": dict(best_so_far)}
+        history.update()
+    return _finish(spec, evaluator, archive, history, progress, spec.algorithm_name)
+
+
+def random_search(
+    spec: OptimizeSpec,
+    *,
+    progress: Callable[[float], None] | None = None,
+    cancel: threading.Event | Callable[[], bool] | None = None,
+    executor: Executor | None = None,
+    chunk_size: int = 256,
+) -> OptimizeResult:
+    """The baseline of :func:`optimize`: ``spec.budget`` designs drawn at random.
+
+    Uniform over the same variables (pymoo's mixed-variable sampling with the seed's
+    generator), with the same repair (R1 raised until the magnet fits), evaluated in
+    batches of ``spec.population`` by the same evaluator; the front, best designs and
+    3-D checks are taken as :func:`optimize` takes them. Parameters as :func:`optimize`.
+
+    Examples
+    --------
+    >>> from magsea.core.presets import get_preset
+    >>> spec = OptimizeSpec(base=get_preset("okken2021-prototype-physics"),
+    ...     objectives=(Objective.parse("min:element_mass_kg"),), budget=40, population=20,
+    ...     check_3d=0)
+    >>> random_search(spec).evaluations
+    40
+    """
+    from pymoo.core.mixed import MixedVariableSampling
+
+    if not 1 <= chunk_size <= 100_000:
+        raise input_error("chunk_size", "lie in [1, 100000]", chunk_size)
+    evaluator = _Evaluator(
+        spec, executor or InlineExecutor(), chunk_size, _cancel_check(cancel), progress
+    )
+    archive: list[dict[str, Any]] = []
+    problem = _problem(spec, evaluator, archive)
+    sampling, repair = MixedVariableSampling(), _repair(spec)
+    rng = np.random.default_rng(spec.seed)
+    history = _History(spec, archive, evaluator)
+    while evaluator.evaluations < spec.budget:
+        evaluator.check_cancel()
+        count = min(spec.population, spec.budget - evaluator.evaluations)
+        pop = repair.do(problem, sampling.do(problem, count, random_state=rng))
+        problem.evaluate(pop.get("X"), return_values_of=["F", "G"])
+        history.update()
+    return _finish(spec, evaluator, archive, history, progress, "random search")
+
+
+class _History:
+    """Per generation: evaluations so far, designs passing so far, best value per objective."""
+
+    def __init__(
+        self, spec: OptimizeSpec, archive: list[dict[str, Any]], evaluator: _Evaluator
+    ) -> None:
+        self.spec, self.archive, self.evaluator = spec, archive, evaluator
+        self.entries: list[dict[str, Any]] = []
+        self.best: dict[str, float] = {}
+        self.passing = 0
+        self.seen = 0
+
+    def update(self) -> None:
+        for row in self.archive[self.seen :]:
+            if not row["all_passed"]:
+                continue
+            self.passing += 1
+            for obj in self.spec.objectives:
+                value = float(row[obj.metric])
+                old = self.best.get(obj.text)
+                if old is None or (value < old if obj.sense == "min" else value > old):
+                    self.best[obj.text] = value
+        self.seen = len(self.archive)
+        self.entries.append(
+            {
+                "evaluations": self.evaluator.evaluations,
+                "passing": self.passing,
+                "best": dict(self.best),
+            }
         )
+
+
+def _finish(
+    spec: OptimizeSpec,
+    evaluator: _Evaluator,
+    archive: Sequence[dict[str, Any]],
+    history: _History,
+    progress: Callable[[float], None] | None,
+    algorithm: str,
+) -> OptimizeResult:
     evaluator.check_cancel()
     front, best, closest = _front(spec, evaluator, archive)
     if spec.check_3d:
@@ -954,11 +1030,12 @@ def optimize(
         best=best,
         closest=closest,
         evaluations=evaluator.evaluations,
-        generations=len(history),
+        generations=len(history.entries),
         first_passing_evaluation=evaluator.first_passing,
-        history=history,
+        history=history.entries,
         curves_computed=len(evaluator.curves),
         warnings=_warnings(spec, front, closest),
+        algorithm=algorithm,
     )
 
 
@@ -1168,4 +1245,5 @@ def optimize_from_dict(base: ElementDesign, data: Mapping[str, Any]) -> Optimize
 __all__ = (
     "ASSUMPTIONS", "DEFAULT_RANGES", "OBJECTIVE_METRICS", "RANGE_LIMITS", "STANDARD_MAGNETS",
     "Objective", "OptimizeResult", "OptimizeSpec", "check_3d", "optimize", "optimize_from_dict",
+    "random_search",
 )  # fmt: skip
