@@ -42,6 +42,23 @@ def test_params_reject_bad_values_naming_the_field(value):
     assert info.value.field == "motor_inertia_kg_m2"
 
 
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("torque_constant_nm_per_a", 2.6e-305),  # once a 500 from the fraction fit
+        ("torque_constant_nm_per_a", 1e9),
+        ("gear_ratio", 1e-300),
+        ("motor_inertia_kg_m2", 1e-200),
+        ("hub_inertia_motor_side_kg_m2", 1e300),
+    ],
+)
+def test_params_outside_their_physical_range_are_refused_with_the_range(name, value):
+    with pytest.raises(ControlError, match=name) as info:
+        ActuatorParams(**{name: value})
+    assert info.value.field == name
+    assert ".." in str(info.value)
+
+
 def test_params_from_dict_rejects_unknown_keys():
     assert ActuatorParams.from_dict({"gear_ratio": 0.1}).gear_ratio == 0.1
     with pytest.raises(ControlError, match="gear"):

@@ -33,7 +33,23 @@ from magsea.errors import ControlError, input_error
 if TYPE_CHECKING:
     import control
 
-__all__ = ["ActuatorParams", "Plant", "electrical", "linear_plant", "parse_plant"]
+__all__ = ["PARAM_RANGES", "ActuatorParams", "Plant", "electrical", "linear_plant", "parse_plant"]
+
+
+# Physical ranges of the actuator parameters, wide enough for any motor, gearbox and
+# element from a hobby servo to an industrial joint (Okken (2021)'s Table III lies well
+# inside), narrow enough that the LQR and the simulator stay well conditioned (a
+# subnormal torque constant, say, makes the Riccati solution overflow).
+PARAM_RANGES: dict[str, tuple[float, float]] = {
+    "torque_constant_nm_per_a": (1e-5, 1e2),
+    "motor_damping_nms_per_rad": (1e-12, 1e3),
+    "output_damping_nms_per_rad": (1e-12, 1e3),
+    "motor_inertia_kg_m2": (1e-12, 1e2),
+    "gear_ratio": (1e-5, 1e2),
+    "winding_resistance_ohm": (1e-5, 1e4),
+    "hub_inertia_motor_side_kg_m2": (0.0, 1e2),
+    "hub_inertia_output_side_kg_m2": (0.0, 1e2),
+}
 
 
 @dataclass(frozen=True)
@@ -86,11 +102,16 @@ class ActuatorParams:
                 number = float(value)
             except (TypeError, ValueError):
                 raise input_error(name, "be a number", value, cls=ControlError) from None
+            low, high = PARAM_RANGES[name]
             if name.startswith("hub_inertia"):
-                if not math.isfinite(number) or number < 0.0:
-                    raise input_error(name, "be a finite number >= 0", value, cls=ControlError)
+                if not math.isfinite(number) or not 0.0 <= number <= high:
+                    raise input_error(
+                        name, f"be a finite number in 0..{high:g}", value, cls=ControlError
+                    )
             elif not math.isfinite(number) or number <= 0.0:
                 raise input_error(name, "be a finite number larger than 0", value, cls=ControlError)
+            elif not low <= number <= high:
+                raise input_error(name, f"lie in {low:g}..{high:g}", value, cls=ControlError)
             object.__setattr__(self, name, number)
 
     @property
