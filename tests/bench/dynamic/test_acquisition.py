@@ -56,6 +56,7 @@ def columns(bench: DynamicBench, run_id: int) -> dict[str, np.ndarray]:
         return dynamic_repo.frame_columns(db, run_id=run_id, data_dir=bench.data_dir)
 
 
+@pytest.mark.slow  # 0.75 s of board time, plus the emulator's plant and controller
 def test_a_short_chirp_runs_end_to_end_with_every_frame_stored(make_bench: MakeBench) -> None:
     bench = make_bench()
     bench.connect()

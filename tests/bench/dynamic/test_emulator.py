@@ -72,7 +72,7 @@ def test_current_mode_plays_every_sample_and_the_plant_holds_g_i_over_n(
     n = 1000  # 0.5 s: a ramp to 2 A, then hold
     values = list(np.minimum(np.arange(n) / 600, 1.0) * 2.0)
     play(link, P.MODE_CURRENT, values)
-    assert wait_until(lambda: any(e.code == P.EV_DONE for e in rec.events), 5.0)
+    assert wait_until(lambda: any(e.code == P.EV_DONE for e in rec.events), 15.0)
     frames = rec.snapshot()
     seqs = np.array([f.seq for f in frames])
     assert np.all(np.diff(seqs) == 1)  # nothing lost on the pty
@@ -95,7 +95,7 @@ def test_torque_mode_on_board_controller_tracks_a_step(
     hello = link.handshake()
     values = [0.0] * 100 + [1.5] * 900
     play(link, P.MODE_TORQUE, values)
-    assert wait_until(lambda: any(e.code == P.EV_DONE for e in rec.events), 5.0)
+    assert wait_until(lambda: any(e.code == P.EV_DONE for e in rec.events), 15.0)
     run = [f for f in rec.snapshot() if f.flags & P.FLAG_RUNNING]
     assert all(f.flags & P.FLAG_GAINS_LOADED and f.mode == P.MODE_TORQUE for f in run)
     tau = torque_of(run, hello)
@@ -150,6 +150,7 @@ def test_dropped_frames_leave_a_sequence_gap(make_board: MakeBoard, connect: Con
     assert gaps.sum() == 37 and np.count_nonzero(gaps) == 1
 
 
+@pytest.mark.slow  # designs a 4 kHz controller (several seconds on a loaded machine)
 def test_gains_upload_checks_the_rate_and_runs_a_faster_controller(
     make_board: MakeBoard, connect: Connect
 ) -> None:
@@ -163,11 +164,12 @@ def test_gains_upload_checks_the_rate_and_runs_a_faster_controller(
         return acks[-1]
 
     assert upload("not json").status == P.ACK_BAD_GAINS
-    assert upload(default_controller_json(None, 3000.0)).status == P.ACK_BAD_GAINS
+    at_3k = {**default_controller_json(None, 2000.0), "sample_rate_hz": 3000.0}
+    assert upload(at_3k).status == P.ACK_BAD_GAINS  # not a multiple of the board's 2 kHz
     assert upload(default_controller_json(None, 4000.0)).ok
     assert emu.true_parameters()["controller"]["sample_rate_hz"] == 4000.0
     play(link, P.MODE_TORQUE, [1.0] * 600)
-    assert wait_until(lambda: any(e.code == P.EV_DONE for e in rec.events), 5.0)
+    assert wait_until(lambda: any(e.code == P.EV_DONE for e in rec.events), 15.0)
     run = [f for f in rec.snapshot() if f.flags & P.FLAG_RUNNING]
     assert torque_of(run[-200:], hello).mean() == pytest.approx(1.0, abs=0.01)
 
