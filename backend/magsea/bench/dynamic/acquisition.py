@@ -593,7 +593,7 @@ class DynamicBench:
         beat_every = max(run.limits.board_watchdog_ms / 4000.0, 0.01)
         last_beat = time.monotonic()
         start = time.monotonic()
-        while not run.end.wait(0.005):
+        while not run.end.wait(0.02):  # set-points are sent seconds ahead; 20 ms is plenty
             now = time.monotonic()
             if run.sent < run.setpoints.size and run.sent - run.played < buffer // 2:
                 self._send_setpoints(link, run, min(run.setpoints.size, run.played + buffer - 64))

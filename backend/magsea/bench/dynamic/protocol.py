@@ -22,7 +22,7 @@ Both fit full-speed USB CDC (at most 1.216 MB/s: 6 % and 8 % at 2 kHz, 15 % and 
 bridge (a debug probe's virtual COM port) text needs 96 % at 2 kHz (no margin), binary
 74 %. Binary is chosen for the CRC (a text line has no integrity check), the fixed frame
 size, and no number formatting in the board's control interrupt. On the host, Python
-decodes a binary frame in about 10 us, a text line in 5 us: 2 % of a core at 2 kHz.
+decodes a binary frame in 8-12 us, a text line in 2.5-5 us: 2 % of a core at 2 kHz.
 
 Examples
 --------
