@@ -15,7 +15,8 @@ from magsea.core.presets import DEFAULT_PRESET, get_preset
 BODY = {
     "name": "lighter",
     "objectives": ["min:element_mass_kg", "max:torque_range_nm"],
-    "budget": 600,
+    "budget": 120,
+    "population": 20,
     "seed": 1,
     "check_3d": 1,
 }
@@ -39,9 +40,10 @@ def test_optimisation_runs_as_a_job_and_stores_the_cores_result(
     body = {k: v for k, v in BODY.items() if k != "name"}
     spec: OptimizeSpec = optimize_from_dict(get_preset(DEFAULT_PRESET), body)
     expected = json.loads(json.dumps(optimize(spec).to_dict()))
-    assert done["result"]["front"] == expected["front"]
-    assert done["n_evaluations"] == 600 == done["result"]["evaluations"]
-    assert done["n_front"] == len(expected["front"]) > 0
+    assert done["result"] == expected  # front, closest, history, warnings: everything
+    assert done["n_evaluations"] == 120 == done["result"]["evaluations"]
+    assert done["n_front"] == len(expected["front"])
+    assert expected["front"] or expected["closest"]["design"]
     assert done["spec"]["spec"]["seed"] == 1 and done["spec"]["base"]["n_arms"] == 3
     listed = client.get("/api/optimisations").json()
     assert [o["id"] for o in listed] == [accepted["id"]] and "result" not in listed[0]

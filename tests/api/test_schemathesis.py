@@ -39,6 +39,7 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ServerThread]:
     settings_ = Settings(
         data_dir=data,
         max_sweep_designs=200,
+        max_optimisation_evaluations=200,
         max_simulation_steps=20_000,
         simulation_background_steps=5_000,
         job_workers=1,
@@ -60,6 +61,7 @@ STUDIO_PATHS = (
     "/api/designs",
     "/api/requirement-sets",
     "/api/sweeps",
+    "/api/optimisations",
     "/api/control",
     "/api/simulations",
     "/api/paper",
