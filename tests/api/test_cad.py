@@ -97,3 +97,22 @@ def test_without_the_extra_the_api_says_so(
         r = client.post(path, json={"preset": "okken2021-prototype"})
         error = check_error(r, 503)
         assert "magsea[cad]" in error["message"]
+
+
+def test_unprintable_walls_and_features_are_422_naming_the_field(
+    client: TestClient, check_error: Callable[..., dict]
+) -> None:
+    base = {"preset": "okken2021-prototype-physics"}
+    for geometry, field in (
+        ({"pocket_wall_m": 1e-9}, "geometry.pocket_wall_m"),  # was a 500 (no solid)
+        ({"bore_diameter_m": 1e-300, "key_width_m": 0}, "geometry.bore_diameter_m"),  # was a 500
+        ({"min_wall_m": 0.003}, "geometry.pocket_wall_m"),
+    ):
+        for path in ("/api/cad/preview", "/api/cad"):
+            error = check_error(client.post(path, json={**base, "geometry": geometry}), 422,
+                                field=field)  # fmt: skip
+            assert "min_wall_m" in error["message"]
+    # 10 um of wall between the pocket and the contact face
+    r = client.post("/api/cad/preview", json={**base, "design": {"face_setback_m": 1.1e-4}})
+    error = check_error(r, 422, field="design.face_setback_m")
+    assert "0.0005" in error["message"] and "min_wall_m (0.0004)" in error["message"]

@@ -88,6 +88,11 @@ class HubGeometry:
         Radius of the bolt circle.
     pilot_diameter_m : float
         Centre bore of a ``flange`` interface (a pilot or bearing seat), 0 for none.
+    min_wall_m : float
+        The thinnest wall (and smallest hole or key) the printer makes (0.4 mm: one
+        line of a 0.4 mm nozzle). The pocket end wall, the features of the shaft
+        interfaces, the material between them and the set-back wall between a pocket
+        and the contact face (:func:`check_fits`) are refused below it, by name.
 
     Examples
     --------
@@ -108,11 +113,12 @@ class HubGeometry:
     flange_hole_diameter_m: float = 4.5e-3
     flange_circle_radius_m: float = 12e-3
     pilot_diameter_m: float = 8e-3
+    min_wall_m: float = 4e-4
 
     def __post_init__(self) -> None:
         positive = (
             "running_clearance_m", "axial_clearance_m", "pocket_wall_m", "bore_diameter_m",
-            "flange_hole_diameter_m", "flange_circle_radius_m",
+            "flange_hole_diameter_m", "flange_circle_radius_m", "min_wall_m",
         )  # fmt: skip
         for name in positive:
             value = getattr(self, name)
@@ -130,19 +136,33 @@ class HubGeometry:
         if isinstance(count, bool) or not isinstance(count, int) or not 2 <= count <= 24:
             raise input_error("flange_hole_count", "be a whole number in [2, 24]", count,
                               allowed="[2, 24]")  # fmt: skip
+        wall = self.min_wall_m
+        for name in ("pocket_wall_m", "bore_diameter_m", "flange_hole_diameter_m"):
+            if getattr(self, name) < wall:
+                raise input_error(
+                    name, f"be at least min_wall_m ({wall:g}): thinner does not print",
+                    getattr(self, name), allowed=f"[{wall:g}, inf)",
+                )  # fmt: skip
+        for name in ("key_width_m", "key_depth_m", "pilot_diameter_m"):
+            if 0 < getattr(self, name) < wall:
+                raise input_error(name, f"be 0 (none) or at least min_wall_m ({wall:g}): "
+                                  "smaller does not print", getattr(self, name),
+                                  allowed=f"0 or [{wall:g}, inf)")  # fmt: skip
         if self.key_width_m >= self.bore_diameter_m:
             raise input_error("key_width_m", f"be smaller than bore_diameter_m "
                               f"({self.bore_diameter_m:g})", self.key_width_m)  # fmt: skip
         gap = 2.0 * self.flange_circle_radius_m * math.sin(math.pi / count)
-        if gap <= self.flange_hole_diameter_m:
-            raise input_error("flange_hole_diameter_m", f"be smaller than the hole spacing "
-                              f"({gap:.6g})", self.flange_hole_diameter_m)  # fmt: skip
-        if (
-            self.pilot_diameter_m / 2
-            >= self.flange_circle_radius_m - self.flange_hole_diameter_m / 2
-        ):
-            raise input_error("pilot_diameter_m", "leave material between it and the flange "
-                              "holes", self.pilot_diameter_m)  # fmt: skip
+        if gap - self.flange_hole_diameter_m < wall:
+            raise input_error("flange_hole_diameter_m", f"be at most the hole spacing ({gap:.6g}) "
+                              f"less min_wall_m ({wall:g})", self.flange_hole_diameter_m,
+                              allowed=f"[{wall:g}, {gap - wall:.6g}]")  # fmt: skip
+        room = self.flange_circle_radius_m - self.flange_hole_diameter_m / 2 - wall
+        if self.pilot_diameter_m / 2 > room:
+            raise input_error(
+                "pilot_diameter_m", f"leave min_wall_m ({wall:g}) of material between it and "
+                f"the flange holes: be at most {2 * room:.6g}", self.pilot_diameter_m,
+                allowed=f"0 or [{wall:g}, {2 * room:.6g}]",
+            )  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict."""
@@ -323,6 +343,7 @@ def check_fits(design: Any, geometry: HubGeometry) -> dict[str, float]:
             "rim_width_m", f"be at least {need:.6g} so that the outer hub keeps a rim of "
             f"pocket_wall_m outside the inner hub's arms", design.rim_width_m, cls=DesignError,
         )  # fmt: skip
+    _check_setback_wall(design, geometry)
     tp = 0.5 * design.axial_margin_m - geometry.axial_clearance_m
     if tp < wall:
         raise input_error(
@@ -346,6 +367,34 @@ def check_fits(design: Any, geometry: HubGeometry) -> dict[str, float]:
                 f"the core less pocket_wall_m ({radii['core'] - wall:.6g} m)", value,
             )  # fmt: skip
     return radii
+
+
+def _check_setback_wall(design: Any, geometry: HubGeometry) -> None:
+    """Refuse a wall between pocket and contact face thinner than ``min_wall_m``.
+
+    Box pockets leave ``s - c`` (open through the face for ``s <= c``); arc pockets
+    leave, at their inner end, ``(R1 - c) sin(asin(s / R1) - c / R1)`` (open for ``s <=
+    R1 sin(c / R1)``).
+    """
+    c, wall, s = geometry.pocket_clearance_m, geometry.min_wall_m, design.face_setback_m
+    if design.magnet_type == "box":
+        opens, printable = c, c + wall
+        thickness = s - c
+    else:
+        r1 = design.inner_radius_m
+        opens = r1 * math.sin(min(c / r1, 0.5 * math.pi))
+        printable = r1 * math.sin(min(math.asin(min(wall / (r1 - c), 1.0)) + c / r1, 0.5 * math.pi))
+        if arc_pocket_half_span_rad(design, geometry) >= 0.5 * design.beta_rad:
+            thickness = 0.0
+        else:
+            thickness = (r1 - c) * math.sin(math.asin(min(s / r1, 1.0)) - c / r1)
+    if 0.0 < thickness < wall and s > opens:
+        raise input_error(
+            "face_setback_m", f"be at most {opens:.6g} (the pocket opens through the contact "
+            f"face) or at least {printable:.6g}, so that the wall between pocket and contact "
+            f"face is at least min_wall_m ({wall:g}); it would be {thickness:.6g}",
+            s, allowed=f"[0, {opens:.6g}] or [{printable:.6g}, ...)", cls=DesignError,
+        )  # fmt: skip
 
 
 def _design_radii(design: Any, geometry: HubGeometry) -> dict[str, Any]:

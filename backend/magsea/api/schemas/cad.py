@@ -35,6 +35,10 @@ class HubGeometryIn(StrictModel):
     flange_hole_diameter_m: float | None = Field(default=None, gt=0, le=0.5)
     flange_circle_radius_m: float | None = Field(default=None, gt=0, le=0.5)
     pilot_diameter_m: float | None = Field(default=None, ge=0, le=0.5)
+    min_wall_m: float | None = Field(
+        default=None, gt=0, le=0.01,
+        description="Thinnest wall, hole or key the printer makes (0.4 mm); thinner is refused.",
+    )  # fmt: skip
 
 
 class CadIn(DesignSource):
