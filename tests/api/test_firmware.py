@@ -55,3 +55,10 @@ def test_firmware_errors_name_the_field(client: TestClient, check_error: Callabl
     check_error(post({"preset": "nope"}), 404, field="preset")
     check_error(post({"controller": "pid"}), 422, field="controller")
     check_error(post({"sample_rate_hz": 1}), 422, field="sample_rate_hz")
+
+
+def test_a_stiffness_out_of_range_is_422(client: TestClient) -> None:
+    r = client.post("/api/control/firmware", json={"controller": "lqr:1e308"})  # was a 500
+    assert r.status_code == 422, r.text
+    assert r.json()["error"]["field"] == "stiffness_nm_per_rad"
+    assert "1e-3..1e6" in r.json()["error"]["message"]

@@ -214,3 +214,15 @@ def test_cli_writes_the_files_and_prints_volumes_masses_and_checks(bd, tmp_path,
     rc = main(["cad", "--out", str(tmp_path), "--geometry", "bore_diameter_mm=80"])
     assert rc == 2
     assert "bore_diameter_m" in capsys.readouterr().err
+
+
+def test_cli_names_an_unwritable_out_and_an_unprintable_wall(tmp_path, capsys):
+    from magsea.cli import main
+
+    (tmp_path / "a_file").write_text("x")
+    assert main(["cad", "--out", str(tmp_path / "a_file")]) == 2  # was a traceback
+    assert capsys.readouterr().err.startswith("magsea: error: Input --out must be a directory")
+    rc = main(["cad", "--out", str(tmp_path / "x"), "--geometry", "pocket_wall_mm=0.01"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "pocket_wall_m" in err and "min_wall_m (0.0004)" in err

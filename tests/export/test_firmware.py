@@ -157,3 +157,18 @@ def test_fixed_point_saturates_instead_of_wrapping(tmp_path: Path) -> None:
     c = replay(limited, inputs, tmp_path / "limited", compiler=gcc)
     assert fx.tolist() == pytest.approx([0.0, 10.0, 10.0, -10.0, -10.0, 0.0], abs=1e-6)
     assert c.tolist() == pytest.approx([0.0, 10.0, 10.0, -10.0, -10.0, 0.0], abs=1e-6)
+
+
+def test_cli_refuses_bad_stiffness_and_out_by_name(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """lqr:1e308 overflowed the LQR (a traceback); --out naming a file was a traceback."""
+    out = tmp_path / "fw"
+    for k in ("1e308", "2e6", "1e-4"):
+        assert main(["export-controller", "--controller", f"lqr:{k}", "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert "stiffness_nm_per_rad" in err and "1e-3..1e6" in err and "Traceback" not in err
+    (tmp_path / "a_file").write_text("x")
+    assert main(["export-controller", "--out", str(tmp_path / "a_file")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("magsea: error: Input --out must be a directory") and "a_file" in err

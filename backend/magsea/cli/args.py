@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from magsea.errors import input_error
 
@@ -57,3 +58,23 @@ def add_engine_arguments(p: argparse.ArgumentParser) -> None:
         help="dask: an existing cluster's scheduler, e.g. tcp://host:8786 (implies --engine "
         "dask; default MAGSEA_DASK_SCHEDULER with --engine dask)",
     )  # fmt: skip
+
+
+def output_dir(text: str, option: str = "--out") -> Path:
+    """The directory ``text`` names, created if need be, or an error naming ``option``
+    (a file of that name, no permission).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     output_dir(tmp + "/a/b").is_dir()
+    True
+    """
+    path = Path(text)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise input_error(option, f"be a directory that can be written ({exc.strerror})",
+                          text) from None  # fmt: skip
+    return path

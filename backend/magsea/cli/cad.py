@@ -7,10 +7,9 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import Any
 
-from magsea.cli.args import name_value_pairs, number
+from magsea.cli.args import name_value_pairs, number, output_dir
 from magsea.core.presets import DEFAULT_PRESET, PRESETS
 from magsea.errors import input_error
 
@@ -39,7 +38,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "axial_clearance_mm, pocket_wall_mm, motor_interface=bore_key|flange, "
         "output_interface, bore_diameter_mm, key_width_mm, key_depth_mm, "
         "flange_hole_count, flange_hole_diameter_mm, flange_circle_radius_mm, "
-        "pilot_diameter_mm (or the same in m: pocket_clearance_m=...)",
+        "pilot_diameter_mm, min_wall_mm (the thinnest wall the printer makes, 0.4) "
+        "(or the same in m: pocket_clearance_m=...)",
     )  # fmt: skip
     p.add_argument("--out", required=True, metavar="DIR", help="directory to write into")
     p.add_argument("--no-check", action="store_true", help="write the files only")
@@ -79,8 +79,8 @@ def cmd_cad(args: argparse.Namespace) -> int:
 
     design = load_design(args)
     geometry = HubGeometry.from_dict(parse_geometry(args.geometry))
+    out = output_dir(args.out)
     model = cad.build_model(design, geometry)
-    out = Path(args.out)
     files = cad.write_files(model, out)
     report = None if args.no_check else cad.run_checks(model, out)
     if report is not None:

@@ -46,8 +46,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def cmd_export_controller(args: argparse.Namespace) -> int:
     """Export the controller and print what was written."""
+    from magsea.cli.args import output_dir
     from magsea.export.firmware import exported_for_design, write_controller
 
+    out = output_dir(args.out)
     ex = exported_for_design(
         args.preset, controller=args.controller, assumptions=args.assumptions,
         sample_rate_hz=args.sample_rate_hz,
@@ -55,7 +57,7 @@ def cmd_export_controller(args: argparse.Namespace) -> int:
                  "encoder_counts_per_rev": args.encoder_counts,
                  "current_limit_a": args.current_limit_a},
     )  # fmt: skip
-    paths = write_controller(ex, args.out, fmt=args.format, fixed_point=args.fixed_point)
+    paths = write_controller(ex, out, fmt=args.format, fixed_point=args.fixed_point)
     info = ex.info
     peak = "none" if ex.peak_current_a is None else f"{ex.peak_current_a:g} A"
     print(

@@ -72,6 +72,10 @@ __all__ = [
 SCHEDULE_METHODS = ("fraction", "table", "exact")
 
 
+#: Design stiffnesses of a fixed LQR controller (Nm/rad), as the API's; 1e308 overflows.
+LQR_STIFFNESS_RANGE = (1e-3, 1e6)
+
+
 class ScheduleRangeWarning(UserWarning):
     """A gain schedule was evaluated outside its stiffness grid (nearest gain held)."""
 
@@ -963,9 +967,13 @@ class Controller:
                 raise input_error(
                     "stiffness_nm_per_rad", "be given for a fixed LQR", None, cls=ControlError
                 )
-            object.__setattr__(
-                self, "stiffness_nm_per_rad", check_stiffness(self.stiffness_nm_per_rad)
-            )
+            k = check_stiffness(self.stiffness_nm_per_rad)
+            if not LQR_STIFFNESS_RANGE[0] <= k <= LQR_STIFFNESS_RANGE[1]:  # beyond: overflow
+                raise input_error(
+                    "stiffness_nm_per_rad", "be in 1e-3..1e6 Nm/rad for a fixed LQR", k,
+                    allowed="[0.001, 1e6]", cls=ControlError,
+                )  # fmt: skip
+            object.__setattr__(self, "stiffness_nm_per_rad", k)
         if self.schedule_method not in SCHEDULE_METHODS:
             raise input_error(
                 "schedule_method",
