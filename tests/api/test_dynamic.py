@@ -103,6 +103,10 @@ def test_bad_runs_name_their_field(client: TestClient, check_error: Callable[...
         "/api/dynamic/runs", json={"setpoints": [0.0], "limits": {"deflection_rad": 1.0}}
     )
     assert "free travel" in check_error(limits, 422, field="limits.deflection_rad")["message"]
+    driven = client.post(
+        "/api/dynamic/runs", json={"setpoints": [0.0], "output": {"kind": "driven", "f0_hz": 1}}
+    )
+    assert "output.velocity_amplitude_rad_per_s is required" in check_error(driven, 422)["message"]
     check_error(client.get("/api/dynamic/runs/999"), 404, field="run_id")
     check_error(client.post("/api/dynamic/connect", json={"port": "/etc/passwd"}), 422)
     client.post("/api/dynamic/disconnect")

@@ -17,7 +17,8 @@ import sys
 import threading
 from typing import Any
 
-from magsea.cli.args import name_value_pairs
+from magsea.cli.args import name_value_pairs, number
+from magsea.errors import input_error
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -47,6 +48,11 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     run.add_argument(
         "-p", "--param", action="append", default=[], metavar="NAME=VALUE",
         help="an excitation field, e.g. -p amplitude_nm=1 -p f1_hz=100 -p duration_s=5",
+    )  # fmt: skip
+    run.add_argument(
+        "--drive", default=None, metavar="VEL,F0,F1",
+        help="drive the output with the output motor: velocity amplitude rad/s and a log "
+        "chirp F0..F1 Hz over the run (default: output locked)",
     )  # fmt: skip
     run.add_argument("--current-limit-a", type=float, default=None)
     run.add_argument("--deflection-limit-rad", type=float, default=None)
@@ -140,8 +146,21 @@ def _run(args: argparse.Namespace) -> int:
             deflection_rad=args.deflection_limit_rad,
             max_lost_frames=args.max_lost_frames,
         )
+        output: dict[str, Any] = {"kind": "locked"}
+        if args.drive:
+            parts = [p.strip() for p in args.drive.split(",")]
+            if len(parts) != 3:
+                raise input_error("--drive", "look like VEL,F0,F1", args.drive)
+            vel, f0, f1 = (number("--drive", p) for p in parts)
+            output = {"kind": "driven", "velocity_amplitude_rad_per_s": vel, "f0_hz": f0,
+                      "f1_hz": f1, "sweep": "log"}  # fmt: skip
         request = RunRequest(
-            args.mode, exc.signal().setpoint_nm, exc.to_dict(), limits=limits, name=args.name
+            args.mode,
+            exc.signal().setpoint_nm,
+            exc.to_dict(),
+            limits=limits,
+            name=args.name,
+            output=output,
         )
         run_id = bench.start_run(request)
         print(

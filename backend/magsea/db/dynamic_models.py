@@ -37,6 +37,8 @@ class DynamicRun(TimestampMixin, Base):
     board: Mapped[dict[str, Any]] = mapped_column(JSONType, default=dict)
     #: The set-point signal as asked (``core.excitation`` dict form, or given samples).
     excitation: Mapped[dict[str, Any]] = mapped_column(JSONType, default=dict)
+    #: The output: ``{"kind": "locked"}`` or driven by the output motor (velocity chirp).
+    output: Mapped[dict[str, Any]] = mapped_column(JSONType, default=dict)
     rate_hz: Mapped[int] = mapped_column(Integer)
     n_samples: Mapped[int] = mapped_column(Integer)
     limits: Mapped[dict[str, Any]] = mapped_column(JSONType, default=dict)

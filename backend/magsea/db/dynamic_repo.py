@@ -92,6 +92,7 @@ def run_out(run: DynamicRun) -> dict[str, Any]:
         "port": run.port,
         "board": run.board,
         "excitation": run.excitation,
+        "output": run.output or {"kind": "locked"},
         "rate_hz": run.rate_hz,
         "n_samples": run.n_samples,
         "limits": run.limits,

@@ -176,3 +176,23 @@ def test_a_long_run_moves_to_parquet_and_reads_back_the_same(make_bench: MakeBen
     np.testing.assert_array_equal(cols["setpoint"], sp.astype(np.float32))
     assert np.array_equal(page["sample"], np.arange(100, 150))
     time.sleep(0)  # nothing else to wait for: the run finished before returning
+
+
+def test_a_driven_output_under_torque_control_is_transparent(make_bench: MakeBench) -> None:
+    bench = make_bench()
+    drive = {"kind": "driven", "velocity_amplitude_rad_per_s": 0.5, "f0_hz": 2.0,
+             "f1_hz": 10.0, "sweep": "linear"}  # fmt: skip
+    run_id = bench.start_run(RunRequest("torque", np.zeros(1000), output=drive))
+    run = finish(bench, run_id)
+    assert run["status"] == "done" and run["output"] == drive, run
+    si = si_columns(columns(bench, run_id), run["board"])
+    flags = si["flags"]
+    assert np.all(flags[:-1] & P.FLAG_OUTPUT_DRIVEN)
+    q = si["output_angle_rad"]
+    assert np.ptp(q) > 0.03  # the output moved (0.5 rad/s at 2..10 Hz)
+    k0 = run["truth"]["spring"]["stiffness_at_zero_nm_per_rad"]
+    held = k0 * np.ptp(q) / 2  # the torque had the motor stood still, about
+    tau = si["torque_nm"][50:]
+    assert np.sqrt(np.mean(tau**2)) < 0.1 * held  # the loop follows: little torque
+    with pytest.raises(InputError, match=r"output.f1_hz must be within \(0.001, 1000\]"):
+        bench.check_run(RunRequest("torque", [0.0], output={**drive, "f1_hz": 5000.0}), 2000)

@@ -206,3 +206,28 @@ def test_a_host_that_pauses_loses_frames_only_beyond_the_boards_buffer(
     assert sp.bad_packets == 0  # whole packets are dropped, never halves
     assert (gaps.sum() > 0) == lost
     assert (emu.tx_overflows > 0) == lost and emu.tx_overflows == gaps.sum()
+
+
+def test_output_drive_moves_the_output_and_a_bench_without_one_refuses(
+    make_board: MakeBoard, connect: Connect
+) -> None:
+    emu = make_board()
+    link, rec = connect(emu)
+    link.handshake()
+    assert link.command(P.Drive(P.DRIVE_CHIRP, 0.5, 2.0, 10.0, 0.3, 0)).ok
+    assert link.command(P.Drive(P.DRIVE_CHIRP, float("nan"), 2.0, 10.0, 0.3, 0)).status == (
+        P.ACK_BAD_VALUE
+    )
+    assert link.command(P.Drive(P.DRIVE_CHIRP, 0.5, 2.0, 10.0, 0.3, 0)).ok
+    play(link, P.MODE_CURRENT, [0.0] * 800)
+    assert wait_until(lambda: any(e.code == P.EV_DONE for e in rec.events), 15.0)
+    run = [f for f in rec.snapshot() if f.flags & P.FLAG_RUNNING]
+    driven = [f for f in run if f.flags & P.FLAG_OUTPUT_DRIVEN]
+    assert 590 <= len(driven) <= 601  # 0.3 s of the 0.4 s run
+    out = np.array([f.output_counts for f in run])
+    assert np.ptp(out[:600]) > 20 and np.ptp(out[620:]) == 0  # moved, then held
+    other = make_board(output_drive=False)
+    link2, _ = connect(other)
+    link2.handshake()
+    assert link2.command(P.Drive(P.DRIVE_CHIRP, 0.5, 2.0, 10.0, 0.3, 0)).status == P.ACK_NOT_NOW
+    assert link2.command(P.Drive(P.DRIVE_LOCKED)).ok

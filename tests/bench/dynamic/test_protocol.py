@@ -72,6 +72,7 @@ def test_splitter_reassembles_any_chunking(fs: list[P.Frame], chunk: int) -> Non
         P.Gains(4096, 9000, b'{"format":"magsea-controller"}'),
         P.Limits(12.5, 0.125, 100),
         P.Heartbeat(5),
+        P.Drive(P.DRIVE_CHIRP, 0.5, 1.0, 64.0, 8.0, 1),
     ],
 )
 def test_every_message_round_trips(msg: P.Message) -> None:

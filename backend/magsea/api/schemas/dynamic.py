@@ -31,6 +31,25 @@ class LimitsIn(StrictModel):
     board_watchdog_ms: int = Field(default=1000, ge=0, le=10_000)
 
 
+class OutputIn(StrictModel):
+    """The output: locked (torque tracking), or driven by the output motor at velocity
+    ``A sin(chirp phase)`` from ``f0_hz`` to ``f1_hz`` over the run (transparency)."""
+
+    kind: Literal["locked", "driven"] = "locked"
+    velocity_amplitude_rad_per_s: float | None = Field(default=None, gt=0, le=100)
+    f0_hz: float | None = Field(default=None, gt=0)
+    f1_hz: float | None = Field(default=None, gt=0)
+    sweep: Literal["log", "linear"] = "log"
+
+    @model_validator(mode="after")
+    def _driven_needs_its_chirp(self) -> OutputIn:
+        if self.kind == "driven":
+            for name in ("velocity_amplitude_rad_per_s", "f0_hz", "f1_hz"):
+                if getattr(self, name) is None:
+                    raise ValueError(f"Input output.{name} is required for a driven output.")
+        return self
+
+
 class DynamicRunIn(StrictModel):
     """An experiment: a set-point signal (an excitation, or samples at the board's rate)
     in the mode's unit (torque: Nm, current: A, open_loop: V)."""
@@ -46,6 +65,7 @@ class DynamicRunIn(StrictModel):
     )
     setpoints: list[float] | None = Field(default=None, max_length=3_000_000)
     limits: LimitsIn = Field(default_factory=LimitsIn)
+    output: OutputIn = Field(default_factory=OutputIn)
     name: str = Field(default="", max_length=200)
     controller: dict[str, Any] | None = Field(
         default=None,

@@ -93,6 +93,11 @@ def run_request(body: DynamicRunIn, rate_hz: int) -> RunRequest:
     return RunRequest(
         mode=body.mode, setpoints=setpoints, excitation=excitation, limits=limits,
         name=body.name, gains=body.controller,
+        output=(
+            body.output.model_dump(exclude_none=True)
+            if body.output.kind == "driven"
+            else {"kind": "locked"}
+        ),
     )  # fmt: skip
 
 

@@ -137,6 +137,10 @@ class RunRequest:
     limits: SafetyLimits = field(default_factory=SafetyLimits)
     name: str = ""
     gains: dict[str, Any] | None = None
+    #: ``{"kind": "locked"}`` (default) or ``{"kind": "driven",
+    #: "velocity_amplitude_rad_per_s": A, "f0_hz": .., "f1_hz": .., "sweep": "log"}``: the
+    #: output motor drives the output at ``A sin(chirp phase)`` over the run.
+    output: dict[str, Any] = field(default_factory=lambda: {"kind": "locked"})
 
 
 @dataclass
@@ -158,6 +162,32 @@ class _Run:
     outcome: str | None = None  # done | stopped | tripped | failed
     end: threading.Event = field(default_factory=threading.Event)
     finished: threading.Event = field(default_factory=threading.Event)
+
+
+def check_output(output: Any, rate_hz: int) -> None:
+    """An output request: locked, or a driven one with its velocity chirp in range."""
+    if not isinstance(output, dict) or output.get("kind", "locked") not in ("locked", "driven"):
+        kind = output.get("kind") if isinstance(output, dict) else output
+        raise input_error("output.kind", "be 'locked' or 'driven'", kind)
+    if output.get("kind", "locked") == "locked":
+        return
+    nyquist = rate_hz / 2.0
+    known = {"kind", "velocity_amplitude_rad_per_s", "f0_hz", "f1_hz", "sweep"}
+    for key in sorted(set(output) - known):
+        raise input_error(f"output.{key}", f"be one of {sorted(known)}", output[key])
+    ranges = {
+        "velocity_amplitude_rad_per_s": (0.0, 100.0),
+        "f0_hz": (1e-3, nyquist),
+        "f1_hz": (1e-3, nyquist),
+    }
+    for key, (lo, hi) in ranges.items():
+        v = output.get(key)
+        if not isinstance(v, int | float) or not math.isfinite(v) or not lo < v <= hi:
+            raise input_error(f"output.{key}", f"be within ({lo:g}, {hi:g}]", v)
+    if output.get("sweep", "log") not in ("log", "linear"):
+        raise input_error("output.sweep", "be 'log' or 'linear'", output.get("sweep"))
+    if output.get("sweep", "log") == "log" and output["f0_hz"] == output["f1_hz"]:
+        raise input_error("output.f1_hz", "differ from f0_hz for a log sweep", output["f1_hz"])
 
 
 def _frame_row(f: P.Frame, sample: int, t_us: int, received_at: float) -> dict[str, Any]:
@@ -464,6 +494,7 @@ class DynamicBench:
                 f"{limits.deflection_rad:.4f} rad)",
                 round(torque_a, 4),
             )
+        check_output(request.output, rate_hz)
         return sp, limits
 
     def start_run(self, request: RunRequest) -> int:
@@ -485,7 +516,7 @@ class DynamicBench:
                 name=request.name, status="running", mode=request.mode, port=self._port or "",
                 board=board, excitation=request.excitation, rate_hz=int(board["rate_hz"]),
                 n_samples=int(sp.size), limits=limits.to_dict(), controller=request.gains,
-                truth=truth,
+                truth=truth, output=dict(request.output),
             )  # fmt: skip
             run = _Run(run_id, request, limits, sp)
             self._run = run
@@ -567,6 +598,16 @@ class DynamicBench:
         if run.request.gains is not None:
             for chunk in P.Gains.chunks(run.request.gains):
                 ok(link.command(chunk, timeout_s=3.0), "the gains")
+        out = run.request.output
+        if out.get("kind", "locked") == "driven":
+            drive = P.Drive(
+                P.DRIVE_CHIRP, float(out["velocity_amplitude_rad_per_s"]), float(out["f0_hz"]),
+                float(out["f1_hz"]), run.setpoints.size / link.hello.rate_hz,
+                1 if out.get("sweep", "log") == "log" else 0,
+            )  # fmt: skip
+        else:
+            drive = P.Drive(P.DRIVE_LOCKED)
+        ok(link.command(drive), "the output drive")
         ok(link.command(P.SetMode(P.MODES[run.request.mode])), f"mode {run.request.mode}")
         assert link.hello is not None
         first = min(run.setpoints.size, max(link.hello.setpoint_buffer // 2, 1))

@@ -85,6 +85,8 @@ class DynamicEmulatorConfig:
     identity: PortIdentity = DYNAMIC_EMULATOR_IDENTITY
     #: Default board limits (current in A, deflection in rad; None: from the plant).
     current_limit_a: float | None = None
+    #: The bench has an output motor that can drive the output (a Drive command).
+    output_drive: bool = True
     deflection_limit_rad: float | None = None
 
     def validate(self) -> None:
@@ -216,6 +218,7 @@ class DynamicBoardEmulator:
         self._tripped = False
         self._setpoint = 0.0
         self._experiment: _Experiment | None = None
+        self._drive: P.Drive | None = None
         self._limits = self.default_limits
         self._last_host_sample = 0  # board sample at which the host last sent a command
         self._rt.reset(0.0)
@@ -490,6 +493,8 @@ class DynamicBoardEmulator:
             flags |= P.FLAG_SCHEDULE_CLAMPED
         if self._controller is not None:
             flags |= P.FLAG_GAINS_LOADED
+        if rt.output_driven:
+            flags |= P.FLAG_OUTPUT_DRIVEN
         flags |= P.mode_flags(self._mode)
         # the board's own safety, on what it measures
         lim = self._limits
@@ -519,7 +524,7 @@ class DynamicBoardEmulator:
                 flags &= ~P.FLAG_ENABLED
                 events.append(P.Event(trip[0], self._seq, float(trip[1]), trip[2]))
                 if exp is not None:
-                    self._experiment = None
+                    self._end_experiment()
         elif self._tripped:
             flags |= P.FLAG_TRIPPED
         frame = P.Frame(
@@ -528,7 +533,7 @@ class DynamicBoardEmulator:
         )  # fmt: skip
         if last and self._experiment is not None:
             events.append(P.Event(P.EV_DONE, self._seq, float(exp.index if exp else 0), "done"))
-            self._experiment = None
+            self._end_experiment()
         self._seq = (self._seq + 1) & 0xFFFFFFFF
         self._sample += 1
         return frame, events
@@ -593,7 +598,7 @@ class DynamicBoardEmulator:
             if msg.mode == P.MODE_OFF:
                 self._mode = P.MODE_OFF
                 self._tripped = False
-                self._experiment = None
+                self._end_experiment()
                 self._setpoint = 0.0
                 return P.Ack(t, P.ACK_OK, 0)
             if self._tripped:
@@ -639,6 +644,8 @@ class DynamicBoardEmulator:
                 exp = _Experiment()
             exp.run_id, exp.n_samples, exp.started = msg.run_id, msg.n_samples, True
             self._experiment = exp
+            if self._drive is not None:
+                self._start_drive(self._drive)
             return P.Ack(t, P.ACK_OK, msg.run_id)
         if isinstance(msg, P.Setpoints):
             exp = self._experiment
@@ -651,13 +658,50 @@ class DynamicBoardEmulator:
             exp.pending.extend(msg.values_)
             exp.next_expected += len(msg.values_)
             return P.Ack(t, P.ACK_OK, exp.next_expected)
+        if isinstance(msg, P.Drive):
+            return self._handle_drive(msg)
         if isinstance(msg, P.Stop):
             was = self._experiment is not None
-            self._experiment = None
+            self._end_experiment()
             self._mode = P.MODE_OFF
             self._setpoint = 0.0
             return P.Ack(t, P.ACK_OK, 1 if was else 0)
         return P.Ack(t, P.ACK_UNKNOWN, 0)
+
+    def _handle_drive(self, msg: P.Drive) -> P.Ack:
+        t = msg.TYPE
+        if self._experiment is not None and self._experiment.started:
+            return P.Ack(t, P.ACK_NOT_NOW, 0)
+        if msg.kind == P.DRIVE_LOCKED:
+            self._drive = None
+            return P.Ack(t, P.ACK_OK, 0)
+        if msg.kind != P.DRIVE_CHIRP:
+            return P.Ack(t, P.ACK_BAD_VALUE, msg.kind)
+        if not self.config.output_drive:
+            return P.Ack(t, P.ACK_NOT_NOW, 1)  # no output motor on this bench
+        try:
+            self._start_drive(msg)  # checks the values
+        except ValueError:
+            return P.Ack(t, P.ACK_BAD_VALUE, 0)
+        finally:
+            self._rt.lock_output()
+        self._drive = msg
+        return P.Ack(t, P.ACK_OK, 1)
+
+    def _start_drive(self, msg: P.Drive) -> None:
+        self._rt.drive_output(
+            velocity_amplitude_rad_per_s=msg.velocity_amplitude_rad_per_s,
+            f0_hz=msg.f0_hz,
+            f1_hz=msg.f1_hz,
+            duration_s=msg.duration_s,
+            sweep="log" if msg.log_sweep else "linear",
+        )
+
+    def _end_experiment(self) -> None:
+        """The experiment is over: set-points dropped, the output held where it is."""
+        self._experiment = None
+        self._drive = None
+        self._rt.lock_output()
 
     def _last_current(self) -> float:
         out = getattr(self, "_last_out", None)

@@ -11,8 +11,9 @@ sensor scales), :class:`Frame` (one per board sample), :class:`Ack` (of a comman
 :class:`Event` (a trip or the end of an experiment, with its reason). Host to board:
 :class:`HelloRequest`, :class:`SetMode`, :class:`Setpoints` (a chunk of the set-point
 stream, indexed by sample), :class:`Start`, :class:`Stop`, :class:`Gains` (the JSON of
-the exported controller), :class:`Limits` (the board's own safety limits) and
-:class:`Heartbeat`. The README's "Dynamic bench protocol" section is the specification.
+the exported controller), :class:`Limits` (the board's own safety limits),
+:class:`Heartbeat` and :class:`Drive` (the output: locked, or driven by the output
+motor). The README's "Dynamic bench protocol" section is the specification.
 
 Why binary (figures from ``benchmarks/dynamic_bench.py`` on the frames of an emulator
 run): a frame is 31 payload bytes, 37 on the wire (:data:`FRAME_WIRE_BYTES`), 74 kB/s at
@@ -68,6 +69,7 @@ T_STOP = 0x24
 T_GAINS = 0x25
 T_LIMITS = 0x26
 T_HEARTBEAT = 0x27
+T_DRIVE = 0x28
 
 # Modes (SetMode.mode and frame flag bits 2-3).
 MODE_OFF = 0
@@ -95,6 +97,7 @@ FLAG_UNDERRUN = 1 << 8  # no set-point for this sample: the last one was held
 FLAG_GAINS_LOADED = 1 << 9  # a controller is loaded (torque mode possible)
 FLAG_SCHEDULE_CLAMPED = 1 << 10  # the gain schedule held its nearest gain
 FLAG_LAST = 1 << 11  # the experiment's last sample
+FLAG_OUTPUT_DRIVEN = 1 << 12  # the output drive moves the output
 FLAG_NAMES = {
     "enabled": FLAG_ENABLED,
     "running": FLAG_RUNNING,
@@ -106,6 +109,7 @@ FLAG_NAMES = {
     "gains_loaded": FLAG_GAINS_LOADED,
     "schedule_clamped": FLAG_SCHEDULE_CLAMPED,
     "last": FLAG_LAST,
+    "output_driven": FLAG_OUTPUT_DRIVEN,
 }
 
 # Ack status codes.
@@ -536,6 +540,27 @@ class Heartbeat(Message):
     counter: int = 0
 
 
+DRIVE_LOCKED = 0
+DRIVE_CHIRP = 1
+
+
+@dataclass(frozen=True)
+class Drive(Message):
+    """The output for the next experiment: locked (``kind`` 0), or driven by the output
+    motor (``kind`` 1) at velocity ``A sin(phase)`` of a chirp ``f0_hz .. f1_hz`` over
+    ``duration_s`` (``log_sweep`` 1: logarithmic), from Start on. A board without an
+    output motor refuses kind 1 (ACK_NOT_NOW)."""
+
+    TYPE: ClassVar[int] = T_DRIVE
+    FORMAT: ClassVar[str] = "BffffB"
+    kind: int
+    velocity_amplitude_rad_per_s: float = 0.0
+    f0_hz: float = 1.0
+    f1_hz: float = 1.0
+    duration_s: float = 0.0
+    log_sweep: int = 1
+
+
 MESSAGES: dict[int, type[Message]] = {
     m.TYPE: m
     for m in (
@@ -551,6 +576,7 @@ MESSAGES: dict[int, type[Message]] = {
         Gains,
         Limits,
         Heartbeat,
+        Drive,
     )
 }
 

@@ -38,6 +38,7 @@ from magsea.core.simulate.hardware_kernel import (
     _near_stop_step,
     _rhs,
     _rk4,
+    _sig,
     n_dot,
 )
 from magsea.core.simulate.kernel import PlantRecord, ScenarioRecord, SpringRecord
@@ -77,28 +78,36 @@ def advance(
     decay = math.exp(-dt / hw.thermal_tau)
     has_stop = math.isfinite(hw.travel)
     vlim_any = False
+    locked = ScenarioRecord(
+        0, 0.0, 0.0, 1.0, 1.0, 1.0, False, 0.0, sr.setpoints_nm, sr.setpoint_rate_hz
+    )
     for _ in range(n_sub):
-        _, dw0, _, _, _, _, delta, _, _, i_eff, _, vlim = _rhs(phi, w, q, cur, u_c, 0.0, pl, sp, hw)
+        # the output: driven (prescribed velocity) while the drive runs, else held
+        rec = sr if (sr.kind == 2 and t + 0.5 * dt < sr.duration_s) else locked
+        sa, sb, sc = _sig(t, rec), _sig(t + 0.5 * dt, rec), _sig(t + dt, rec)
+        v = sa[1]
+        _, dw0, _, _, _, _, delta, _, _, i_eff, _, vlim = _rhs(phi, w, q, cur, u_c, v, pl, sp, hw)
         vlim_any = vlim_any or vlim
         temp = decay * temp + (1.0 - decay) * hw.thermal_r * hw.resistance * i_eff * i_eff
         near = False
         if has_stop:
-            reach = abs(n_dot(w, 0.0, pl.n)) * dt + 0.5 * abs(pl.n * dw0) * dt * dt
+            reach = abs(n_dot(w, v, pl.n)) * dt + 0.5 * abs(pl.n * dw0) * dt * dt
             near = abs(delta) - hw.travel + 1.5 * reach >= 0.0
         if not near:
-            sig = (0.0, 0.0, 0.0)
-            n0, n1, n2, n3 = _rk4(phi, w, q, cur, dt, u_c, lim, sig, sig, sig, pl, sp, hw, dc, hist)
+            n0, n1, n2, n3 = _rk4(phi, w, q, cur, dt, u_c, lim, sa, sb, sc, pl, sp, hw, dc, hist)
             if has_stop and _gap(n0, n2, pl, hw) > 0.0:
                 near = True
             else:
                 phi, w, q, cur = n0, n1, n2, n3
         if near:
             phi, w, q, cur = _near_stop_step(
-                phi, w, q, cur, t, dt, u_c, lim, pl, sp, hw, dc, sr, hist, counters
+                phi, w, q, cur, t, dt, u_c, lim, pl, sp, hw, dc, rec, hist, counters
             )
         t += dt
+    rec = sr if (sr.kind == 2 and t < sr.duration_s) else locked
+    v_end = _sig(t, rec)[1]
     _, _, _, _, tau, _, delta, _, volt, i_eff, contact, vlim = _rhs(
-        phi, w, q, cur, u_c, 0.0, pl, sp, hw
+        phi, w, q, cur, u_c, v_end, pl, sp, hw
     )
     state[0], state[1], state[2], state[3], state[4], state[5] = phi, w, q, cur, temp, t
     out[0] = tau
@@ -122,6 +131,7 @@ def advance_flat(
     coef: NDArray[np.float64],
     inv_h: float,
     hwv: NDArray[np.float64],
+    drv: NDArray[np.float64],
     counters: NDArray[np.float64],
     out: NDArray[np.float64],
 ) -> None:
@@ -134,7 +144,10 @@ def advance_flat(
         hwv[8], hwv[9], hwv[10], hwv[11], hwv[12], hwv[13], hwv[14], hwv[15],
     )  # fmt: skip
     dc = DiscreteRecord(False, 0, bp[:1], coef[:1, :1], sp, 0, 0.0, 0.0, 0.0, 0)
-    sr = ScenarioRecord(0, 0.0, 0.0, 1.0, 1.0, 1.0, False, 0.0, bp[:1], 0.0)
+    # drv: [kind (0 locked, 2 driven), f0, f1, duration, log sweep, velocity amplitude]
+    sr = ScenarioRecord(
+        int(drv[0]), 0.0, 0.0, drv[1], drv[2], drv[3], drv[4] > 0.5, drv[5], bp[:1], 0.0
+    )
     advance(state, u, period, n_sub, pl, sp, hw, dc, sr, counters[:1], counters, out)
 
 
@@ -193,6 +206,7 @@ class RealtimePlant:
         self.set_sample_rate(sample_rate_hz)
         self._state = np.zeros(6)
         self._out = np.zeros(8)
+        self._drv = np.array([0.0, 1.0, 1.0, 1.0, 0.0, 0.0])  # locked output
         self.reset()
 
     def set_sample_rate(self, sample_rate_hz: float) -> None:
@@ -219,7 +233,50 @@ class RealtimePlant:
 
     @property
     def time_s(self) -> float:
+        """Time since :meth:`reset` or since the output drive started, s."""
         return float(self._state[5])
+
+    @property
+    def output_driven(self) -> bool:
+        """Whether the output drive runs (its time has not reached its duration)."""
+        return bool(self._drv[0] == 2.0 and self._state[5] < self._drv[3])
+
+    def drive_output(
+        self,
+        *,
+        velocity_amplitude_rad_per_s: float,
+        f0_hz: float,
+        f1_hz: float,
+        duration_s: float,
+        sweep: str = "log",
+    ) -> None:
+        """Drive the output from now for ``duration_s``, then hold it where it is.
+
+        The load velocity is ``A sin(phase)`` with the chirp phase from ``f0_hz`` to
+        ``f1_hz`` (``log`` or ``linear``) of the simulator's transparency scenario: what
+        a second motor on the output, velocity-controlled, imposes. The element's torque
+        is what the load cell between them measures.
+        """
+        checks = (
+            ("velocity_amplitude_rad_per_s", velocity_amplitude_rad_per_s, 0.0, 100.0),
+            ("f0_hz", f0_hz, 1e-3, 0.5 * self.sample_rate_hz),
+            ("f1_hz", f1_hz, 1e-3, 0.5 * self.sample_rate_hz),
+            ("duration_s", duration_s, 1e-3, 3600.0),
+        )
+        for name, value, lo, hi in checks:
+            if not (isinstance(value, int | float) and math.isfinite(value) and lo <= value <= hi):
+                raise input_error(f"output.{name}", f"be within [{lo:g}, {hi:g}]", value)
+        if sweep not in ("log", "linear"):
+            raise input_error("output.sweep", "be 'log' or 'linear'", sweep)
+        if sweep == "log" and f0_hz == f1_hz:
+            raise input_error("output.f1_hz", "differ from f0_hz for a log sweep", f1_hz)
+        self._drv[:] = [2.0, f0_hz, f1_hz, duration_s, 1.0 if sweep == "log" else 0.0,
+                        velocity_amplitude_rad_per_s]  # fmt: skip
+        self._state[5] = 0.0
+
+    def lock_output(self) -> None:
+        """Stop driving the output: it stays where it is."""
+        self._drv[0] = 0.0
 
     @property
     def motor_angle_rad(self) -> float:
@@ -238,7 +295,8 @@ class RealtimePlant:
         sp = self._sp
         advance_flat(
             self._state, float(current_a), self.period_s, self.substeps, self._plv,
-            sp.breakpoints, sp.coefficients, sp.inv_h, self._hwv, self.counters, self._out,
+            sp.breakpoints, sp.coefficients, sp.inv_h, self._hwv, self._drv, self.counters,
+            self._out,
         )  # fmt: skip
         o = self._out
         return PlantOutputs(
