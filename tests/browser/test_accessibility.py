@@ -16,3 +16,10 @@ def test_skip_link_moves_focus_to_the_content(page) -> None:
     assert focused == "Skip to the content"
     page.keyboard.press("Enter")
     assert page.evaluate("document.activeElement.tagName") == "MAIN"
+
+
+def test_design_page_with_the_thesis_preset_passes_axe(page, ui) -> None:
+    """The thesis fit's basis note is a warning (.hint.warn): its colours were 4.44:1."""
+    page.goto("/design.html?preset=okken2021-prototype")
+    page.wait_for_selector("#basis-note.warn")
+    assert ui.serious_violations(page) == []
