@@ -777,7 +777,7 @@ class DynamicBench:
         pending: list[tuple[_Run | None, dict[str, Any]]] = []
         while not self._stop.is_set():
             try:
-                item = self._queue.get(timeout=self.batch_s)
+                item = self._queue.get(timeout=self.batch_s if pending else 1.0)  # idle: rarely
             except queue.Empty:
                 item = None
             else:
