@@ -187,21 +187,47 @@ def test_violations_have_magnitudes_and_match_the_sweep_verdicts(base) -> None:
 
 
 def test_demagnetisation_is_a_constraint_when_the_set_bounds_it(base) -> None:
-    # about 10-70 ms per design (the reverse field in every magnet): a small budget
     spec = OptimizeSpec(
         base=base, objectives=(MASS,), requirements=TABLE_2_2_WITH_DEMAGNETISATION,
-        budget=40, population=20, seed=1, check_3d=0,
+        budget=600, seed=2, check_3d=0,
     )  # fmt: skip
     result = optimize(spec)
-    entry = result.front[0] if result.front else result.closest
-    design = ElementDesign.from_dict(entry["design"])
-    check = demagnetisation_check(design)
-    assert_allclose(entry["row"]["demagnetisation_margin"], check.margin, rtol=1e-9)
-    assert entry["row"]["pass_demagnetisation_margin"] == (check.margin >= 0.0)
-    if not result.front:  # the closest design fails something: demagnetisation counts
-        assert not entry["row"]["all_passed"]
-    # the prototype itself (N52, 1.84 mm set-back) is at risk
+    assert result.front
+    best = result.front[0]
+    check = demagnetisation_check(ElementDesign.from_dict(best["design"]))
+    assert check.margin >= 0.0 and best["row"]["pass_demagnetisation_margin"]
+    assert_allclose(best["row"]["demagnetisation_margin"], check.margin, rtol=1e-9)
+    # the prototype itself (N52, 1.84 mm set-back) is at risk: the grade changed
     assert demagnetisation_check(base).margin < 0
+    assert best["row"]["grade"] != "N52"
+    # the check runs only for designs that pass everything else (10-70 ms each)
+    failing = [e for e in result.front if not e["row"]["all_passed"]]
+    assert failing == []
+
+
+def test_designs_failing_other_requirements_get_no_demagnetisation_check(base) -> None:
+    from magsea.core.optimize import _evaluate_rows, _physics_curve, _Settings, _size_keys
+
+    spec = OptimizeSpec(base=base, objectives=(MASS,), check_3d=0)
+    prototype = {"n_arms": 3, "free_travel_rad": 0.1745, "inner_radius_m": 0.03,
+                 "face_setback_m": 0.00184, "magnet": "12x30x12", "magnet_type": "box"}  # fmt: skip
+    xs = [
+        {**prototype, "grade": "N52"},
+        {**prototype, "grade": "N48H"},  # same Br as N48: only the name tells them apart
+        {**prototype, "grade": "N52", "inner_radius_m": 0.05},  # 172 mm across
+    ]
+    cols = _columns(spec, xs)
+    physics = {k: _physics_curve(k, 0.05) for k in set(_size_keys(cols))}
+    demag = TABLE_2_2_WITH_DEMAGNETISATION.requirements[-1]
+    # as the evaluator calls it: the slice model's requirements, and the demagnetisation one
+    reqs = RequirementSet("d", (Requirement("outer_diameter_m", "D", maximum=0.132),))
+    rows = _evaluate_rows(_Settings(base, 101, reqs, "physics"), cols, physics, demag)
+    # the prototype in N52 is at risk, in N48H it passes (Hcj 1353 against 876 kA/m)
+    assert rows[0]["demagnetisation_margin"] < 0 and not rows[0]["all_passed"]
+    assert rows[1]["demagnetisation_margin"] > 0 and rows[1]["all_passed"]
+    # the wide one fails the diameter and is not checked
+    assert not rows[2]["pass_outer_diameter_m"]
+    assert rows[2]["demagnetisation_margin"] is None and not rows[2]["all_passed"]
 
 
 def test_cancel_stops_the_run(base) -> None:

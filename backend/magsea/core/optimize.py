@@ -17,7 +17,8 @@ Okken (2021) iterated N, alpha, R2 and the magnet sizes by hand until Table 2.2 
   the objectives: pymoo's constrained dominance prefers a feasible design to any
   infeasible one and, among infeasible ones, the smaller total violation. A design
   whose geometry does not close has no metrics; each requirement counts as violated
-  by 1 (its whole bound) on top of the geometric violation.
+  by 1 (its whole bound) on top of the geometric violation. The demagnetisation margin
+  (when the set bounds it) is computed for the designs that pass everything else.
 - **Objectives**: ``min:`` or ``max:`` of any metric of a sweep row
   (:data:`OBJECTIVE_METRICS`), e.g. ``min:element_mass_kg``, ``max:torque_range_nm``.
 - **Evaluation**: each generation's designs are evaluated in chunks through an
@@ -402,6 +403,9 @@ def _columns(spec: OptimizeSpec, xs: Sequence[Mapping[str, Any]]) -> dict[str, N
         "magnet_height_m": height,
         "remanence_t": br,
         "face_setback_m": col("face_setback_m"),
+        # grades of one base grade share Br but not Hcj: the demagnetisation check and the
+        # front's designs need the name (the sweep's evaluation ignores the column)
+        "grade": np.asarray([get_grade(str(x["grade"])).name for x in xs], dtype=object),
     }
 
 
@@ -454,7 +458,12 @@ def _evaluate_rows(
     demagnetisation: Requirement | None,
 ) -> list[dict[str, Any]]:
     """Rows of a chunk of designs (runs in a worker): the sweep's, and the demagnetisation
-    margin and verdict when the requirement set bounds it."""
+    margin and verdict when the requirement set bounds it.
+
+    The demagnetisation check (10-70 ms a design) runs for the designs that pass every
+    other requirement; the others get no margin (null), which counts as violated by 1,
+    the same for all of them, so it does not change their order.
+    """
     rows = evaluate_columns(settings, cols, physics)
     if demagnetisation is None:
         return rows
@@ -462,7 +471,7 @@ def _evaluate_rows(
 
     for j, row in enumerate(rows):
         margin = float("nan")
-        if row["feasible"]:
+        if row["all_passed"]:
             design = _design(settings, {k: v[j] for k, v in cols.items()}, physics)
             margin = demagnetisation_check(design).margin
         ok = bool(row["feasible"]) and math.isfinite(margin)
@@ -492,7 +501,7 @@ def _design(
     base = settings.base
     one = {k: np.asarray([v]) for k, v in g.items()}
     if grade is None:
-        grade = _grade_for(base, float(g["remanence_t"]))
+        grade = str(g["grade"]) if "grade" in g else _grade_for(base, float(g["remanence_t"]))
     if settings.force_model == "physics":
         assert physics is not None
         curve = physics[_size_keys(one)[0]]
