@@ -200,9 +200,6 @@ def test_demagnetisation_is_a_constraint_when_the_set_bounds_it(base) -> None:
     # the prototype itself (N52, 1.84 mm set-back) is at risk: the grade changed
     assert demagnetisation_check(base).margin < 0
     assert best["row"]["grade"] != "N52"
-    # the check runs only for designs that pass everything else (10-70 ms each)
-    failing = [e for e in result.front if not e["row"]["all_passed"]]
-    assert failing == []
 
 
 def test_designs_failing_other_requirements_get_no_demagnetisation_check(base) -> None:
@@ -228,6 +225,10 @@ def test_designs_failing_other_requirements_get_no_demagnetisation_check(base) -
     # the wide one fails the diameter and is not checked
     assert not rows[2]["pass_outer_diameter_m"]
     assert rows[2]["demagnetisation_margin"] is None and not rows[2]["all_passed"]
+    assert rows[2]["pass_demagnetisation_margin"] is None  # not checked, not a failure found
+    # as a constraint the missing margin counts as violated by its whole bound
+    g = _requirement_violations(TABLE_2_2_WITH_DEMAGNETISATION, rows)
+    assert g[2, -1] == 1.0 and g[0, -1] > 0 and g[1, -1] < 0
 
 
 def test_cancel_stops_the_run(base) -> None:

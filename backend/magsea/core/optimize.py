@@ -18,7 +18,8 @@ Okken (2021) iterated N, alpha, R2 and the magnet sizes by hand until Table 2.2 
   infeasible one and, among infeasible ones, the smaller total violation. A design
   whose geometry does not close has no metrics; each requirement counts as violated
   by 1 (its whole bound) on top of the geometric violation. The demagnetisation margin
-  (when the set bounds it) is computed for the designs that pass everything else.
+  (when the set bounds it) is computed for the designs that pass everything else; the
+  others carry a null margin and verdict (not checked) and count as violating it by 1.
 - **Objectives**: ``min:`` or ``max:`` of any metric of a sweep row
   (:data:`OBJECTIVE_METRICS`), e.g. ``min:element_mass_kg``, ``max:torque_range_nm``.
 - **Evaluation**: each generation's designs are evaluated in chunks through an
@@ -461,8 +462,10 @@ def _evaluate_rows(
     margin and verdict when the requirement set bounds it.
 
     The demagnetisation check (10-70 ms a design) runs for the designs that pass every
-    other requirement; the others get no margin (null), which counts as violated by 1,
-    the same for all of them, so it does not change their order.
+    other requirement; the others are not checked: margin and verdict null (not a
+    failure found, none looked for). As a constraint the missing margin counts as violated
+    by 1, the same for all of them, so it does not change their order; they fail the set
+    anyway (``all_passed`` false).
     """
     rows = evaluate_columns(settings, cols, physics)
     if demagnetisation is None:
@@ -470,18 +473,20 @@ def _evaluate_rows(
     from magsea.core.demag import demagnetisation_check
 
     for j, row in enumerate(rows):
-        margin = float("nan")
-        if row["all_passed"]:
-            design = _design(settings, {k: v[j] for k, v in cols.items()}, physics)
-            margin = demagnetisation_check(design).margin
-        ok = bool(row["feasible"]) and math.isfinite(margin)
+        if not row["all_passed"]:
+            row["demagnetisation_margin"] = None
+            row["pass_demagnetisation_margin"] = None  # not checked
+            continue
+        design = _design(settings, {k: v[j] for k, v in cols.items()}, physics)
+        margin = demagnetisation_check(design).margin
+        ok = math.isfinite(margin)
         if demagnetisation.minimum is not None:
             ok = ok and margin >= demagnetisation.minimum
         if demagnetisation.maximum is not None:
             ok = ok and margin <= demagnetisation.maximum
         row["demagnetisation_margin"] = margin if math.isfinite(margin) else None
         row["pass_demagnetisation_margin"] = ok
-        row["all_passed"] = bool(row["all_passed"]) and ok
+        row["all_passed"] = ok
     return rows
 
 
