@@ -110,3 +110,36 @@ def test_bad_runs_name_their_field(client: TestClient, check_error: Callable[...
     check_error(client.get("/api/dynamic/runs/999"), 404, field="run_id")
     check_error(client.post("/api/dynamic/connect", json={"port": "/etc/passwd"}), 422)
     client.post("/api/dynamic/disconnect")
+
+
+def test_a_bad_controller_upload_is_refused_before_the_run(
+    client: TestClient, check_error: Callable[..., dict]
+) -> None:
+    """A controller the board would refuse (not an export, wrong gain-table shape, a rate
+    that is not a multiple of the board's) is a 422 naming the field; no run is stored
+    (it was a 201 and then a run 'failed' with the board's refusal code)."""
+    from magsea.bench.dynamic.emulator import default_controller_json
+
+    good = default_controller_json(None, 2000.0)
+    sp = [0.0] * 10
+    empty = client.post("/api/dynamic/runs", json={"setpoints": sp, "controller": {}})
+    assert "magsea-controller" in check_error(empty, 422, field="controller.format")["message"]
+    table = good["schedule"]
+    assert isinstance(table, dict) and "gains" in table
+    rows = [row[:2] for row in table["gains"]]  # each row one column short
+    shape = client.post(
+        "/api/dynamic/runs",
+        json={"setpoints": sp, "controller": {**good, "schedule": {**table, "gains": rows}}},
+    )
+    check_error(shape, 422, field="controller.gains")
+    at_3k = client.post(
+        "/api/dynamic/runs", json={"setpoints": sp, "controller": {**good, "sample_rate_hz": 3000}}
+    )
+    err = check_error(at_3k, 422, field="controller.sample_rate_hz")
+    assert "2000 Hz" in err["message"] and "3000" in err["message"]
+    rate = client.post(
+        "/api/dynamic/runs", json={"excitation": {**CHIRP, "sample_rate_hz": 1000.0}}
+    )
+    assert "2000 Hz" in check_error(rate, 422, field="excitation.sample_rate_hz")["message"]
+    assert client.get("/api/dynamic/runs").json() == []
+    client.post("/api/dynamic/disconnect")

@@ -25,7 +25,7 @@ from magsea.bench.dynamic.acquisition import DynamicBench, RunRequest, SafetyLim
 from magsea.bench.dynamic.emulator import DynamicEmulatorConfig
 from magsea.core.excitation import parse_excitation
 from magsea.db import dynamic_repo
-from magsea.errors import ConflictError
+from magsea.errors import ConflictError, input_error
 
 if TYPE_CHECKING:
     from magsea.api.deps import AppContext
@@ -83,6 +83,13 @@ def running_bench(context: AppContext) -> DynamicBench:
 def run_request(body: DynamicRunIn, rate_hz: int) -> RunRequest:
     """The bench's request for a run: the excitation sampled at the board's rate."""
     if body.excitation is not None:
+        given = body.excitation.get("sample_rate_hz")
+        if given is not None and given != rate_hz:
+            raise input_error(
+                "excitation.sample_rate_hz",
+                f"be the board's rate {rate_hz} Hz, or be left out (the board's is used)",
+                given,
+            )
         exc = parse_excitation(body.excitation, sample_rate_hz=float(rate_hz))
         setpoints = exc.signal().setpoint_nm
         excitation = exc.to_dict()

@@ -190,6 +190,40 @@ def check_output(output: Any, rate_hz: int) -> None:
         raise input_error("output.f1_hz", "differ from f0_hz for a log sweep", output["f1_hz"])
 
 
+#: Largest controller upload the board takes (bytes of its JSON).
+MAX_GAINS_BYTES = 1 << 20
+
+
+def check_gains(gains: Any, rate_hz: int) -> None:
+    """A controller to upload, checked as the board checks it (an export of
+    ``core.controller_step`` at an integer multiple of the board's rate, at most
+    :data:`MAX_GAINS_BYTES`), so a bad one is refused before a run starts; errors name
+    ``controller.<field>``."""
+    from magsea.core.controller_step import ExportedController
+
+    if not isinstance(gains, dict):
+        raise input_error("controller", "be a JSON object (an exported controller)", gains)
+    try:
+        size = len(json.dumps(gains, allow_nan=False).encode("utf-8"))
+    except (TypeError, ValueError):
+        raise input_error("controller", "be JSON with finite numbers", "not JSON") from None
+    if size > MAX_GAINS_BYTES:
+        raise input_error("controller", f"be at most {MAX_GAINS_BYTES} bytes of JSON", size)
+    try:
+        exported = ExportedController.from_dict(gains)
+    except InputError as exc:
+        field = f"controller.{exc.field}" if exc.field else "controller"
+        message = exc.message.replace(f"Input {exc.field} ", f"Input {field} ", 1)
+        raise InputError(message, field=field, value=exc.value) from None
+    ratio = exported.sample_rate_hz / rate_hz
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise input_error(
+            "controller.sample_rate_hz",
+            f"be an integer multiple of the board's rate {rate_hz} Hz",
+            exported.sample_rate_hz,
+        )
+
+
 def _frame_row(f: P.Frame, sample: int, t_us: int, received_at: float) -> dict[str, Any]:
     return {
         "sample": sample,
@@ -495,6 +529,8 @@ class DynamicBench:
                 round(torque_a, 4),
             )
         check_output(request.output, rate_hz)
+        if request.gains is not None:
+            check_gains(request.gains, rate_hz)
         return sp, limits
 
     def start_run(self, request: RunRequest) -> int:
