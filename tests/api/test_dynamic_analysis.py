@@ -13,8 +13,16 @@ CHIRP = {"kind": "chirp", "amplitude_nm": 1.0, "offset_nm": 2.0, "duration_s": 3
          "f0_hz": 2.0, "f1_hz": 300.0}  # fmt: skip
 
 
-def finished_run(client: TestClient, excitation: dict[str, Any], timeout_s: float = 30.0) -> int:
-    r = client.post("/api/dynamic/runs", json={"mode": "torque", "excitation": excitation})
+def finished_run(
+    client: TestClient,
+    excitation: dict[str, Any],
+    timeout_s: float = 30.0,
+    output: dict[str, Any] | None = None,
+) -> int:
+    body: dict[str, Any] = {"mode": "torque", "excitation": excitation}
+    if output is not None:
+        body["output"] = output
+    r = client.post("/api/dynamic/runs", json=body)
     assert r.status_code == 201, r.text
     run_id = r.json()["id"]
     deadline = time.monotonic() + timeout_s
@@ -108,3 +116,45 @@ def test_frames_in_a_limit_are_reported() -> None:
     notes = _limit_notes(flags)
     assert len(notes) == 1 and notes[0].startswith("30 % of the frames were current-limited")
     assert _limit_notes(np.zeros(10, dtype=np.int64)) == []
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("dynamic-bench")
+def test_a_driven_output_is_analysed_and_says_what_its_prediction_lacks(
+    client: TestClient, wait_final: Callable[..., dict[str, Any]]
+) -> None:
+    """A run whose output motor drives the output (transparency): the tracking response
+    is still torque over set-point (the output's motion adds an interaction torque, it
+    does not change the loop) and is compared with the locked-output prediction, but the
+    result says so, and states the interaction torque (measured minus predicted) and the
+    output's speed; a locked run has neither."""
+    chirp = {**CHIRP, "duration_s": 1.5, "f0_hz": 5.0}
+    driven = {"kind": "driven", "velocity_amplitude_rad_per_s": 2.0, "f0_hz": 0.5, "f1_hz": 5.0}
+    results = {}
+    for kind, output in (("locked", None), ("driven", driven)):
+        run_id = finished_run(client, chirp, output=output)
+        r = client.post(f"/api/dynamic/runs/{run_id}/analysis", json={})
+        assert r.status_code == 202, r.text
+        done = wait_final(client, r.json()["url"], timeout_s=60.0)
+        assert done["status"] == "done", done
+        results[kind] = done["result"]
+    locked, moved = results["locked"], results["driven"]
+    assert locked["transparency"] is None
+    assert not any("output was driven" in n for n in locked["notes"])
+    assert any("output was driven" in n and "locked" in n for n in moved["notes"]), moved["notes"]
+    t = moved["transparency"]
+    # the output turns at 2 rad/s amplitude: its rms speed is near 2 / sqrt(2)
+    assert t["output_velocity_rms_rad_per_s"] == pytest.approx(2.0 / 2**0.5, rel=0.15)
+    assert t["velocity_amplitude_rad_per_s"] == 2.0
+    # the loop keeps the interaction torque small, but it is there (locked: noise only)
+    residual = [
+        a - b
+        for a, b in zip(
+            locked["series"]["torque_nm"], locked["series"]["simulated_torque_nm"], strict=True
+        )
+    ]
+    locked_rms = (sum(x * x for x in residual) / len(residual)) ** 0.5
+    assert t["interaction_torque_rms_nm"] > 2 * locked_rms
+    # the tracking response still agrees with the prediction
+    assert abs(moved["analysis"]["comparison"]["bandwidth_error_pct"]) < 5
+    client.post("/api/dynamic/disconnect")

@@ -80,6 +80,12 @@ class RunSignals:
     truth: dict[str, Any] | None
     controller_uploaded: bool
     notes: tuple[str, ...]
+    #: The run's output: ``{"kind": "locked"}`` or driven (its velocity chirp).
+    output: dict[str, Any] | None = None
+
+    @property
+    def driven(self) -> bool:
+        return (self.output or {}).get("kind") == "driven"
 
 
 def _assumptions_of(run: Any) -> AssumptionSet:
@@ -124,6 +130,9 @@ def run_signals(db: Session, *, run_id: int, data_dir: Path) -> RunSignals:
     if run.frames_lost:
         notes.append(f"{run.frames_lost} frame(s) lost on the link")
     notes.extend(_limit_notes(np.asarray(si["flags"], dtype=np.int64)))
+    output = dict(run.output or {"kind": "locked"})
+    if output.get("kind") == "driven":
+        notes.append(_DRIVEN_NOTE.format(**{"sweep": "log", **output}))
     sample = np.asarray(si["sample"], dtype=np.int64)
     # the set-point and current of frames 1..n-1 with the state read at the end of 0..n-2
     t = sample[lag:] / float(run.rate_hz)
@@ -145,7 +154,21 @@ def run_signals(db: Session, *, run_id: int, data_dir: Path) -> RunSignals:
         truth=run.truth,
         controller_uploaded=run.controller is not None,
         notes=tuple(notes),
+        output=output,
     )
+
+
+#: What the analysis of a run with a driven output is (and is not).
+_DRIVEN_NOTE = (
+    "the output was driven (transparency: velocity amplitude "
+    "{velocity_amplitude_rad_per_s:g} rad/s, {sweep} chirp {f0_hz:g}..{f1_hz:g} Hz) while "
+    "the simulator's prediction holds the output locked: the measured torque carries the "
+    "interaction torque of the moving output, which the simulated series lacks (its rms is "
+    "the transparency figure); torque over set-point stays comparable, since the output's "
+    "motion adds to the torque without changing the loop, at a lower coherence; the "
+    "identification's spring uses n phi - q and holds, its damping (Rm against Rd) is "
+    "approximate"
+)
 
 
 #: Frame flags under which the loop is not the linear one an FRF describes.
@@ -312,8 +335,23 @@ def _analysis_in_child(
         "torque_nm": sig.torque_nm[cut],
         "current_a": sig.current_a[cut],
     }
+    transparency = None
     if simulated is not None:
-        series_out["simulated_torque_nm"] = simulated.series["torque_nm"][s : s + n][cut]
+        sim_torque = np.asarray(simulated.series["torque_nm"], dtype=float)[s : s + n]
+        series_out["simulated_torque_nm"] = sim_torque[cut]
+        if sig.driven and sim_torque.size == n:
+            speed = np.diff(sig.output_angle_rad) * ex.sample_rate_hz
+            transparency = {
+                "interaction_torque_rms_nm": float(
+                    np.sqrt(np.mean((sig.torque_nm - sim_torque) ** 2))
+                ),
+                "output_velocity_rms_rad_per_s": float(np.sqrt(np.mean(speed**2))),
+                "velocity_amplitude_rad_per_s": float(
+                    (sig.output or {}).get("velocity_amplitude_rad_per_s", 0.0)
+                ),
+                "what": "rms of the measured torque minus the locked-output prediction, and "
+                "of the output's speed (from its encoder)",
+            }
     progress(0.99)
     return plain(
         {
@@ -325,6 +363,7 @@ def _analysis_in_child(
             "plant_parameter_set": plant_set,
             "truth": truth,
             "series": series_out,
+            "transparency": transparency,
             "alignment": (
                 f"state channels moved {STATE_LAG_SAMPLES} sample earlier: a frame's encoders "
                 "and load cell are read at the end of its sample"
