@@ -89,16 +89,37 @@ function excitationFromForm() {
   return out;
 }
 
+// The driven output's velocity chirp (empty fields are sent as null: the API names them).
+function outputFromForm() {
+  const number = (id) => {
+    const text = $(id).value.trim();
+    return text === "" ? null : Number(text);
+  };
+  return {
+    kind: "driven",
+    velocity_amplitude_rad_per_s: number("drive-amplitude"),
+    f0_hz: number("drive-f0"),
+    f1_hz: number("drive-f1"),
+    sweep: $("drive-sweep").value,
+  };
+}
+
+function showOutputFields() {
+  const driven = $("output").value === "driven";
+  for (const label of document.querySelectorAll("#experiment-fields [data-output]")) {
+    label.hidden = !driven;
+    for (const c of label.querySelectorAll("input, select")) c.disabled = !driven;
+  }
+  $("output-hint").hidden = !driven;
+}
+
 async function runExperiment(event) {
   event.preventDefault();
   const form = $("experiment-form");
   clearErrors(form);
   clearErrors(document);
-  if ($("output").value === "free" && state.status && state.status.emulator) {
-    showError({ message: "The emulator's output is locked: choose the locked output, or connect the real bench." });
-    return;
-  }
   const body = { mode: "torque", excitation: excitationFromForm(), name: $("run-name").value };
+  if ($("output").value === "driven") body.output = outputFromForm();
   $("run").disabled = true;
   try {
     const run = await api.post("/api/dynamic/runs", body);
@@ -267,6 +288,12 @@ function showAnalysis(result) {
   } else {
     $("bw-detail").textContent = "";
   }
+  const tr = result.transparency;
+  $("transparency").textContent = tr
+    ? `Transparency (driven output, speed ${num(tr.output_velocity_rms_rad_per_s, 3)} rad/s rms): ` +
+      `interaction torque ${num(tr.interaction_torque_rms_nm, 3)} Nm rms ` +
+      "(measured minus the locked-output prediction)."
+    : "";
   drawBode(m, s);
   drawTime(result.series);
   const notes = $("analysis-notes");
@@ -298,9 +325,7 @@ function drawBode(m, s) {
   ];
   if (s) {
     traces.push(line(s.frequency_hz, s.magnitude_db, "simulated", { color: COLORS[1], dash: "dash" }));
-    traces.push(
-      line(s.frequency_hz, s.phase_deg, "simulated phase", { ...SIMULATED, yaxis: "y2", extra: NO_LEGEND }),
-    );
+    traces.push(line(s.frequency_hz, s.phase_deg, "simulated phase", { ...SIMULATED, yaxis: "y2", extra: NO_LEGEND }));
   }
   const layout = baseLayout({
     x: "frequency [Hz]",
@@ -356,7 +381,7 @@ function showIdentification(idn, truth) {
     $("save-plant").disabled = true;
     return;
   }
-  $("save-plant").disabled = $("output").value === "free";
+  $("save-plant").disabled = false;
   const t = truth || {};
   const m = idn.motor;
   const n2 = idn.gear_ratio * idn.gear_ratio;
@@ -419,7 +444,7 @@ async function savePlant(event) {
   $("save-plant").disabled = true;
   try {
     const out = await api.post(`/api/dynamic/runs/${state.analysedRun}/identify`, body);
-    const where = "the Control and Simulation pages list it under saved plant parameters";
+    const where = "the Simulation page lists it under saved plant parameters";
     $("save-status").textContent = `saved as plant parameter set #${out.saved.id} “${out.saved.name}”: ${where}.`;
   } catch (err) {
     if (err.status === 409) err.message = `${err.message} Choose another name.`;
@@ -435,9 +460,7 @@ $("kind").addEventListener("change", showKindFields);
 $("run-name").addEventListener("input", () => {
   $("run-name").dataset.touched = "1";
 });
-$("output").addEventListener("change", () => {
-  $("output-hint").hidden = $("output").value === "locked";
-});
+$("output").addEventListener("change", showOutputFields);
 $("experiment-form").addEventListener("submit", runExperiment);
 $("stop").addEventListener("click", stopRun);
 $("connect").addEventListener("click", async () => {
@@ -462,7 +485,7 @@ $("analyse").addEventListener("click", () => {
 $("save-form").addEventListener("submit", savePlant);
 
 showKindFields();
-$("output-hint").hidden = true;
+showOutputFields();
 placeholder($("live-plot"), "run an experiment: its set-point and torque appear here live");
 placeholder($("bode-plot"), "the measured and simulated frequency responses appear here after a run");
 showInfo("");

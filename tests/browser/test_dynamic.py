@@ -35,6 +35,8 @@ def test_chirp_from_the_page_is_measured_simulated_and_identified(page, ui, serv
         "#run-status:text-matches('run \\\\d+ (done|stopped|tripped|failed)')", timeout=60_000
     )
     assert " done: " in page.inner_text("#run-status"), page.inner_text("#run-status")
+    # every frame of the 3 s at 2 kHz is stored, none lost (the page says so)
+    assert "6000 frames stored, 0 lost" in page.inner_text("#run-status")
     page.wait_for_selector("#analysis-status:text-matches('run \\\\d+ analysed')", timeout=120_000)
     # measured and simulated on the same Bode axes
     names = page.evaluate("() => document.getElementById('bode-plot').data.map((t) => t.name)")
@@ -59,5 +61,59 @@ def test_chirp_from_the_page_is_measured_simulated_and_identified(page, ui, serv
     page.fill("#plant-name", "emulator chirp (browser)")
     page.click("#save-plant")
     page.wait_for_selector("#save-status:text('saved as plant parameter set')")
-    names = [p["name"] for p in server.api("GET", "/api/plant-parameter-sets")]
-    assert "emulator chirp (browser)" in names
+    saved = {p["name"]: p for p in server.api("GET", "/api/plant-parameter-sets")}
+    assert "emulator chirp (browser)" in saved
+    plant = saved["emulator chirp (browser)"]
+    run = server.api("GET", f"/api/dynamic/runs/{run_id}")
+    assert run["frames_stored"] == run["n_samples"] == 6000 and run["frames_lost"] == 0
+    # the Simulation page lists it, and picking it fills the plant parameters
+    page.goto("/simulation.html")
+    option = page.locator("#saved-plant option", has_text="emulator chirp (browser)")
+    option.wait_for(state="attached")
+    page.select_option("#saved-plant", option.get_attribute("value"))
+    inertia = page.locator("#plant-fields [data-field='params.motor_inertia_kg_m2']")
+    assert float(inertia.input_value()) == pytest.approx(
+        plant["params"]["motor_inertia_kg_m2"], rel=1e-6
+    )
+
+
+def test_a_driven_output_runs_from_the_page_and_its_analysis_says_so(page, server, console) -> None:
+    """The output motor drives the output (transparency) from the page: the run stores its
+    output, the analysis runs and says that its prediction holds the output locked, and
+    the interaction torque is shown."""
+    page.goto("/dynamic.html")
+    page.wait_for_selector("#health:text('server: ok')")
+    assert page.is_hidden("#drive-amplitude")
+    page.select_option("#output", "driven")
+    assert page.is_visible("#drive-amplitude") and page.is_visible("#output-hint")
+    page.fill("#amplitude", "0.5")
+    page.fill("#offset", "1")
+    page.fill("#duration", "1.5")
+    page.fill("#f0", "5")
+    page.fill("#f1", "200")
+    page.fill("#drive-amplitude", "2")
+    page.fill("#drive-f0", "0.5")
+    page.fill("#drive-f1", "5")
+    page.click("#run")
+    page.wait_for_selector(
+        "#run-status:text-matches('run \\\\d+ (done|stopped|tripped|failed)')", timeout=60_000
+    )
+    assert " done: " in page.inner_text("#run-status"), page.inner_text("#run-status")
+    run = server.api("GET", "/api/dynamic/runs")[0]
+    assert run["output"] == {
+        "kind": "driven", "velocity_amplitude_rad_per_s": 2.0, "f0_hz": 0.5, "f1_hz": 5.0,
+        "sweep": "log",
+    }  # fmt: skip
+    page.wait_for_selector("#analysis-status:text-matches('run \\\\d+ analysed')", timeout=120_000)
+    notes = page.inner_text("#analysis-notes")
+    assert "the output was driven" in notes and "holds the output locked" in notes
+    text = page.inner_text("#transparency")
+    assert "interaction torque" in text and "Nm rms" in text
+    # a bad output field is named on the form, no run starts
+    console.allow("422")
+    page.fill("#drive-f1", "5000")
+    page.click("#run")
+    page.wait_for_function(
+        "() => document.body.innerText.includes('output.f1_hz must be within (0.001, 1000]')"
+    )
+    assert server.api("GET", "/api/dynamic/runs")[0]["id"] == run["id"]
