@@ -87,6 +87,43 @@ def test_bad_input_is_a_422_naming_the_field(
     assert client.get("/api/optimisations").json() == []
 
 
+M = ["min:element_mass_kg"]
+
+
+@pytest.mark.parametrize(
+    ("body", "field", "expected"),
+    [
+        ({"objectives": ["min:nosuchmetric"]}, "objective", ["'nosuchmetric'", "element_mass_kg"]),
+        ({"objectives": ["foo"]}, "objective", ["'foo'", "min:METRIC or max:METRIC"]),
+        (
+            {"objectives": [*M, "max:torque_range_nm", "max:dynamic_range", "min:thickness_m"]},
+            "objectives",
+            ["at most 3", "not 4"],
+        ),
+        ({"objectives": M, "budget": 0}, "budget", ["[40, 20000]", "received 0"]),
+        ({"objectives": M, "budget": 1e12}, "budget", ["[40, 20000]", "received 1000000000000"]),
+        ({"objectives": M, "budget": 10, "population": 20}, "budget", ["[20, 20000]"]),
+        ({"objectives": M, "budget": 1e300}, "budget", ["max_budget", "1e+300"]),
+        ({"objectives": M, "budget": 2.5}, "budget", ["integer", "2.5"]),
+        ({"objectives": M, "budget": "abc"}, "budget", ["integer", "'abc'"]),
+        ({"objectives": M, "seed": -1}, "seed", ["[0, 4294967295]", "received -1"]),
+        ({"objectives": M, "seed": 2**40}, "seed", ["[0, 4294967295]", "1099511627776"]),
+        ({"objectives": M, "seed": True}, "seed", ["[0, 4294967295]", "True"]),
+        ({"objectives": M, "population": 1}, "population", ["[4, 1000]", "received 1"]),
+        ({"objectives": M, "check_3d": 99}, "check_3d", ["[0, 20]", "received 99"]),
+        ({"objectives": M, "requirements": "nosuch"}, "requirements", ["JSON object", "nosuch"]),
+    ],
+)
+def test_hostile_input_is_a_422_naming_field_value_and_range(
+    client: TestClient, check_error: Callable, body: dict, field: str, expected: list[str]
+) -> None:
+    error = check_error(client.post("/api/optimisations", json=body), 422, field=field)
+    assert error["message"].startswith(f"Input {field} ")
+    for text in expected:
+        assert text in error["message"], (text, error["message"])
+    assert client.get("/api/optimisations").json() == []
+
+
 def test_options_come_from_the_core(client: TestClient) -> None:
     options = client.get("/api/optimisations/options").json()
     metrics = [m["metric"] for m in options["objective_metrics"]]

@@ -286,6 +286,46 @@ def test_cli_refuses_bad_input_with_exit_2(capsys) -> None:
     assert main(["optimize", "--objective", "max:colour"]) == 2
 
 
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["--objective", "min:nosuchmetric"], ["objective", "'nosuchmetric'", "element_mass_kg"]),
+        (["--objective", "foo"], ["objective", "'foo'", "min:METRIC or max:METRIC"]),
+        (
+            [
+                f"--objective=max:{m}"
+                for m in ("torque_range_nm", "dynamic_range", "outer_diameter_m", "element_mass_kg")
+            ],
+            ["objectives", "1 to 3", "received 4"],
+        ),
+        (["--budget", "0"], ["budget", "[40, 200000]", "received 0"]),
+        (["--budget", "1e12"], ["budget", "[40, 200000]", "received 1000000000000"]),
+        (["--budget", "abc"], ["budget", "[40, 200000]", "'abc'"]),
+        (["--budget", "10", "--population", "20"], ["budget", "[20, 200000]", "received 10"]),
+        (["--seed", "-1"], ["seed", "[0, 4294967295]", "received -1"]),
+        (["--seed", "1.5"], ["seed", "[0, 4294967295]", "'1.5'"]),
+        (["--population", "2"], ["population", "[4, 1000]", "received 2"]),
+        (["--check-3d", "x"], ["check_3d", "[0, 50]", "'x'"]),
+        (["--requirements", "nosuch"], ["requirements", "'nosuch'", "okken2021-table-2.2"]),
+        (["--requirements", "nosuch.json"], ["requirements", "nosuch.json", "okken2021-table-2.2"]),
+    ],
+)
+def test_cli_hostile_input_is_exit_2_naming_field_value_and_range(capsys, args, expected) -> None:
+    code = main(["optimize", "--json", *args])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "Traceback" not in err and err.startswith("magsea: error: Input ")
+    for text in expected:
+        assert text in err, (text, err)
+
+
+def test_cli_takes_integers_written_with_an_exponent(capsys) -> None:
+    code = main(["optimize", "--budget", "4e1", "--population", "2e1", "--seed", "1e0",
+                 "--check-3d", "0", "--json"])  # fmt: skip
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and out["evaluations"] == 40 and out["spec"]["seed"] == 1
+
+
 def test_random_search_is_the_same_problem_drawn_at_random(base) -> None:
     spec = OptimizeSpec(base=base, objectives=(MASS,), budget=80, population=20, seed=3,
                         check_3d=0)  # fmt: skip

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from magsea.errors import input_error
@@ -40,6 +41,28 @@ def number(name: str, text: str) -> float:
         return float(text)
     except ValueError:
         raise input_error(name, "be a number", text) from None
+
+
+def integer(name: str, text: str, allowed: str) -> int:
+    """An integer from ``text`` (also written as ``1e4``), or an error naming ``name`` and
+    the ``allowed`` range (argparse's own says neither the range nor the field's name).
+
+    Examples
+    --------
+    >>> integer("budget", "2e3", "[40, 200000]")
+    2000
+    """
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or not value.is_integer():
+        raise input_error(name, f"be an integer in {allowed}", text, allowed=allowed)
+    return int(value)
 
 
 def add_engine_arguments(p: argparse.ArgumentParser) -> None:

@@ -11,7 +11,7 @@ import json
 import sys
 from typing import Any
 
-from magsea.cli.args import add_engine_arguments, name_value_pairs, number
+from magsea.cli.args import add_engine_arguments, integer, name_value_pairs, number
 from magsea.core.presets import DEFAULT_PRESET, PRESETS
 from magsea.core.requirements import REQUIREMENT_SETS
 from magsea.errors import InputError, input_error
@@ -37,9 +37,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--force-model", choices=("physics", "scaled"), default="physics",
                    help="physics (default): a Magpylib curve per magnet size; scaled: fast, "
                    "off by tens of percent for magnets unlike the base magnet")  # fmt: skip
-    p.add_argument("--budget", type=int, default=2000, help="evaluations (default 2000)")
-    p.add_argument("--population", type=int, default=40, help="designs per generation")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--budget", default="2000",
+                   help="evaluations, from the population to 200000 (default 2000)")  # fmt: skip
+    p.add_argument("--population", default="40", help="designs per generation, 4 to 1000")
+    p.add_argument("--seed", default="0", help="0 to 4294967295 (default 0)")
     p.add_argument("--magnet-sizes", choices=("catalogue", "free"), default="catalogue",
                    help="standard blocks (default) or free width, height and R2")  # fmt: skip
     p.add_argument(
@@ -48,8 +49,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )  # fmt: skip
     p.add_argument("--grades", metavar="LIST", help="comma-separated grades (default all)")
     p.add_argument("--magnet-types", metavar="LIST", default="box", help="box, arc or box,arc")
-    p.add_argument("--check-3d", type=int, default=3, metavar="N",
-                   help="front designs checked with the 3-D model (default 3)")  # fmt: skip
+    p.add_argument("--check-3d", default="3", metavar="N",
+                   help="front designs checked with the 3-D model, 0-50 (default 3)")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_engine_arguments(p)
     p.set_defaults(func=cmd_optimize)
@@ -72,9 +73,12 @@ def _requirements(text: str) -> Any:
         with open(text, encoding="utf-8") as fh:
             data = json.load(fh)
     except (OSError, json.JSONDecodeError) as exc:
+        names = ", ".join(REQUIREMENT_SETS)
         raise InputError(
-            f"Input --requirements could not be read: {exc}.", field="requirements"
-        ) from None
+            f"Input --requirements could not be read: {exc}. Give one of {names}, or a "
+            "JSON file (RequirementSet.to_dict).", field="requirements", value=text,
+            allowed=f"{names}, or a JSON file",
+        ) from None  # fmt: skip
     if not isinstance(data, dict):
         raise input_error("requirements", "be a JSON object (RequirementSet.to_dict)", text)
     return data
@@ -92,20 +96,24 @@ def _progress(fraction: float) -> None:
 def cmd_optimize(args: argparse.Namespace) -> int:
     """Run an optimisation and print its front (a table, or JSON with ``--json``)."""
     from magsea.compute.engines import engine_config, generation_chunk, open_executor
-    from magsea.core.optimize import optimize, optimize_from_dict
+    from magsea.core.optimize import INT_LIMITS, MAX_BUDGET, optimize, optimize_from_dict
     from magsea.core.presets import get_preset
 
+    def whole(name: str, text: str, low: int | str, high: int) -> int:
+        return integer(name, text, f"[{low}, {high}]")
+
+    population = whole("population", args.population, *INT_LIMITS["population"])
     data: dict[str, Any] = {
         "objectives": args.objective or ["min:element_mass_kg"],
         "requirements": _requirements(args.requirements),
         "force_model": args.force_model,
-        "budget": args.budget,
-        "population": args.population,
-        "seed": args.seed,
+        "budget": whole("budget", args.budget, population, MAX_BUDGET),
+        "population": population,
+        "seed": whole("seed", args.seed, *INT_LIMITS["seed"]),
         "magnet_sizes": args.magnet_sizes,
         "ranges": _ranges(args.range),
         "magnet_types": [t.strip() for t in args.magnet_types.split(",")],
-        "check_3d": args.check_3d,
+        "check_3d": whole("check_3d", args.check_3d, *INT_LIMITS["check_3d"]),
     }
     if args.grades:
         data["grades"] = [g.strip() for g in args.grades.split(",")]

@@ -158,6 +158,13 @@ _RANGED: dict[str, tuple[str, ...]] = {
 }  # fmt: skip
 MAX_BUDGET = 200_000
 MAX_OBJECTIVES = 3
+#: Allowed ranges of the integer settings (the budget: from the population to MAX_BUDGET).
+INT_LIMITS: dict[str, tuple[int, int]] = {
+    "population": (4, 1000),
+    "seed": (0, 2**32 - 1),
+    "points": (11, 2001),
+    "check_3d": (0, 50),
+}
 #: Relative tolerance of the geometric constraints written as strict inequalities.
 _STRICT = 1e-9
 #: Objective value of a design without metrics (its geometry does not close).
@@ -288,11 +295,11 @@ class OptimizeSpec:
         object.__setattr__(self, "magnets", tuple(self.magnets))
         object.__setattr__(self, "grades", tuple(get_grade(g).name for g in self.grades))
         object.__setattr__(self, "magnet_types", tuple(self.magnet_types))
-        _check_int("population", self.population, 4, 1000)
-        _check_int("budget", self.budget, self.population, MAX_BUDGET)
-        _check_int("seed", self.seed, 0, 2**32 - 1)
-        _check_int("points", self.points, 11, 2001)
-        _check_int("check_3d", self.check_3d, 0, 50)
+        _check_int("population", self.population, *INT_LIMITS["population"])
+        _check_int("budget", self.budget, self.population, MAX_BUDGET,
+                   f" (at least one generation: the population, {self.population})")  # fmt: skip
+        for name in ("seed", "points", "check_3d"):
+            _check_int(name, getattr(self, name), *INT_LIMITS[name])
 
     @property
     def variables(self) -> tuple[str, ...]:
@@ -329,9 +336,10 @@ def _defaults(mode: str) -> dict[str, tuple[float, float]]:
     return {k: DEFAULT_RANGES[k] for k in _RANGED[mode]}
 
 
-def _check_int(name: str, value: Any, lo: int, hi: int) -> None:
+def _check_int(name: str, value: Any, lo: int, hi: int, why: str = "") -> None:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or not lo <= value <= hi:
-        raise input_error(name, f"be an integer in [{lo}, {hi}]", value, allowed=f"[{lo}, {hi}]")
+        raise input_error(name, f"be an integer in [{lo}, {hi}]{why}", value,
+                          allowed=f"[{lo}, {hi}]")  # fmt: skip
 
 
 def _check_choices(name: str, values: Any, allowed: Sequence[str]) -> None:
@@ -1257,7 +1265,8 @@ def optimize_from_dict(base: ElementDesign, data: Mapping[str, Any]) -> Optimize
 
 
 __all__ = (
-    "ASSUMPTIONS", "DEFAULT_RANGES", "OBJECTIVE_METRICS", "RANGE_LIMITS", "STANDARD_MAGNETS",
+    "ASSUMPTIONS", "DEFAULT_RANGES", "INT_LIMITS", "MAX_BUDGET", "OBJECTIVE_METRICS",
+    "RANGE_LIMITS", "STANDARD_MAGNETS",
     "Objective", "OptimizeResult", "OptimizeSpec", "check_3d", "optimize", "optimize_from_dict",
     "random_search",
 )  # fmt: skip

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import datetime as dt
+import math
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from magsea.api.schemas.common import MAX_ID, JobError, JobStatus
 from magsea.api.schemas.element import DesignSource, RequirementSetIn
+from magsea.core.optimize import INT_LIMITS
 
 
 class OptimisationCreate(DesignSource):
@@ -38,11 +40,42 @@ class OptimisationCreate(DesignSource):
     grades: list[str] | None = Field(default=None, min_length=1, max_length=64)
     magnet_types: list[Literal["box", "arc"]] = Field(default=["box"], min_length=1, max_length=2)
     force_model: Literal["physics", "scaled"] = "physics"
-    budget: int = Field(default=2000, ge=4, description="Evaluations, at most "
-                        "MAGSEA_MAX_OPTIMISATION_EVALUATIONS.")  # fmt: skip
+    budget: int = Field(default=2000, description="Evaluations, from "
+                        "the population to MAGSEA_MAX_OPTIMISATION_EVALUATIONS (checked with "
+                        "the population, the error names both).")  # fmt: skip
     population: int = Field(default=40, ge=4, le=1000)
     seed: int = Field(default=0, ge=0, le=2**32 - 1)
     check_3d: int = Field(default=3, ge=0, le=20)
+
+    @field_validator("budget", "population", "seed", "check_3d", mode="before")
+    @classmethod
+    def _whole_in_range(cls, value: Any, info: Any) -> Any:
+        # pydantic's own messages give one bound ("greater than or equal to 0") or none
+        # ("unable to parse string as an integer"): name the range
+        name = info.field_name
+        lo, hi = _INT_RANGES.get(name, (None, None))
+        allowed = (
+            f"in [{lo}, {hi}]" if lo is not None
+            else "from the population to the server's max_budget (GET /api/optimisations/options)"
+        )  # fmt: skip
+        number: float | None = None
+        if isinstance(value, bool):
+            number = math.nan  # true is not 1 evaluation
+        elif isinstance(value, int | float):
+            number = float(value)
+        elif isinstance(value, str):
+            try:
+                number = float(value)
+            except ValueError:
+                number = math.nan
+        whole = number is None or (math.isfinite(number) and number.is_integer())
+        if not whole or (number is not None and abs(number) > 2**53):
+            raise ValueError(f"Input {name} must be an integer {allowed}; instead received "
+                             f"{value!r}.")  # fmt: skip
+        if number is not None and lo is not None and not lo <= number <= hi:
+            raise ValueError(f"Input {name} must be an integer {allowed}; instead received "
+                             f"{value!r}.")  # fmt: skip
+        return value
 
     model_config = ConfigDict(
         json_schema_extra={
@@ -56,6 +89,12 @@ class OptimisationCreate(DesignSource):
             ]
         }
     )
+
+
+#: The ranges of the integer fields (the budget's is checked with the population and the
+#: server's limit); check_3d at most 20 here (each is a 3-D evaluation on the server).
+_INT_RANGES = {"population": INT_LIMITS["population"], "seed": INT_LIMITS["seed"],
+               "check_3d": (0, 20)}  # fmt: skip
 
 
 class OptimisationSummary(BaseModel):

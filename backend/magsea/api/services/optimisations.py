@@ -26,7 +26,7 @@ from magsea.core.optimize import (
 from magsea.core.presets import DEFAULT_PRESET
 from magsea.core.requirements import METRIC_UNITS, REQUIREMENT_SETS
 from magsea.db import repo
-from magsea.errors import InputError
+from magsea.errors import input_error
 
 #: The request fields that are the core's spec fields as they are.
 _SPEC_FIELDS = (
@@ -39,12 +39,14 @@ def optimisation_spec(
     db: Session, body: OptimisationCreate, max_evaluations: int
 ) -> tuple[OptimizeSpec, dict[str, Any]]:
     """The optimisation a request describes, and what is stored of it (``base``, ``spec``)."""
-    if body.budget > max_evaluations:
-        msg = (
-            f"Input budget must be at most {max_evaluations} evaluations "
-            f"(MAGSEA_MAX_OPTIMISATION_EVALUATIONS); instead received {body.budget}."
-        )
-        raise InputError(msg, field="budget", value=body.budget)
+    low = body.population
+    if not low <= body.budget <= max_evaluations:
+        allowed = f"[{low}, {max_evaluations}]"
+        raise input_error(
+            "budget", f"be an integer in {allowed} evaluations (at least one generation: the "
+            f"population, {low}; at most MAGSEA_MAX_OPTIMISATION_EVALUATIONS)", body.budget,
+            allowed=allowed,
+        )  # fmt: skip
     if body.preset is None and body.design is None and body.magnet_id is None:
         body = body.model_copy(update={"preset": DEFAULT_PRESET})
     base = build_design(db, body)
