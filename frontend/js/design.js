@@ -1080,7 +1080,7 @@ async function start() {
   await loadDesignList(params.get("id") || wantedPreset);
   if (params.get("optimisation") && params.get("design")) {
     try {
-      await openOptimisationDesign(Number(params.get("optimisation")), Number(params.get("design")));
+      await openOptimisationDesign(Number(params.get("optimisation")), params.get("design"));
       return;
     } catch (err) {
       showError(err, form);
@@ -1098,13 +1098,17 @@ async function start() {
   await openDesign(params.get("id") || preset);
 }
 
-// A design of an optimisation's Pareto front: the server stored it whole, with the force
-// curve the optimiser evaluated it with (Magpylib for its magnets, or the scaled base curve).
+// A design of an optimisation's Pareto front (index), or the closest design when none
+// passes ("closest"): the server stored it whole, with the force curve the optimiser
+// evaluated it with (Magpylib for its magnets, or the scaled base curve).
 async function openOptimisationDesign(id, index) {
   const record = await api.get(`/api/optimisations/${id}`);
-  const entry = record.result && record.result.front[index];
-  if (!entry || !entry.design) throw new Error(`Optimisation #${id} has no front design #${index}.`);
-  showDesign(entry.design, { name: `optimisation #${id}, design #${index}` });
+  const result = record.result;
+  const closest = index === "closest";
+  const entry = result && (closest ? result.closest : result.front[Number(index)]);
+  const what = closest ? "closest design" : `front design #${index}`;
+  if (!entry || !entry.design) throw new Error(`Optimisation #${id} has no ${what}.`);
+  showDesign(entry.design, { name: `optimisation #${id}, ${closest ? "closest design" : `design #${index}`}` });
   await refreshCurve();
 }
 

@@ -208,7 +208,7 @@ async function loadList() {
   for (const o of list) {
     const row = el(
       "tr",
-      { tabindex: "0", class: "clickable" },
+      { tabindex: "0", class: "selectable" },
       el("td", { text: `#${o.id}` }),
       el("td", { text: o.name || "" }),
       el("td", { text: o.status }),
@@ -253,7 +253,7 @@ async function showResult(id) {
 function drawFront(id, r) {
   const objs = r.objectives;
   const parallel = document.getElementById("parallel-plot");
-  parallel.hidden = objs.length !== 3;
+  parallel.hidden = objs.length !== 3 || !r.front.length;
   if (!r.front.length) {
     placeholder("front-plot", "No design meets every requirement: see the warning.");
     return;
@@ -301,6 +301,25 @@ function drawFront(id, r) {
   }
 }
 
+// A metric in display units (a missing one stays missing, not 0).
+function shown(row, metric) {
+  const v = row[metric];
+  return v === null || v === undefined ? null : v * label(metric).factor;
+}
+
+// The requirements a row fails, and the ones not checked (null verdict: the
+// demagnetisation check runs only for designs that pass everything else).
+function verdicts(row, r) {
+  const failed = [];
+  const unchecked = [];
+  for (const req of r.spec.requirements.requirements) {
+    const ok = row[`pass_${req.metric}`];
+    if (ok === null) unchecked.push(req.label || req.metric);
+    else if (ok === false) failed.push(req.label || req.metric);
+  }
+  return { failed, unchecked };
+}
+
 function fillTable(id, r) {
   const table = document.getElementById("front-table");
   const objs = r.objectives.map((o) => o.metric);
@@ -310,15 +329,10 @@ function fillTable(id, r) {
   );
   const tbody = table.tBodies[0];
   tbody.replaceChildren();
-  r.front.forEach((e, i) => {
-    const row = e.row;
-    const check = e.check_3d;
+  const cells = (row, first) => {
     const mm = (v) => fmt(v * 1e3);
-    const link = el("a", { href: designUrl(id, i), text: "Open in Design", class: "open-design" });
-    const tr = el(
-      "tr",
-      { dataset: { index: String(i) } },
-      el("td", { text: String(i) }),
+    return [
+      el("td", { text: first }),
       el("td", { text: String(row.n_arms) }),
       el("td", {
         text: row.magnet || `${mm(row.magnet_width_m)}×${mm(row.magnet_length_m)}×${mm(row.magnet_height_m)}`,
@@ -328,14 +342,40 @@ function fillTable(id, r) {
       el("td", { text: mm(row.inner_radius_m) }),
       el("td", { text: mm(row.outer_radius_m) }),
       el("td", { text: mm(row.face_setback_m) }),
-      ...objs.map((m) => el("td", { text: fmt(row[m] * label(m).factor) })),
+      ...objs.map((m) => el("td", { text: fmt(shown(row, m)) })),
+    ];
+  };
+  r.front.forEach((e, i) => {
+    const check = e.check_3d;
+    const link = el("a", { href: designUrl(id, i), text: "Open in Design", class: "open-design" });
+    const tr = el(
+      "tr",
+      { dataset: { index: String(i) }, class: "selectable" },
+      ...cells(e.row, String(i)),
       el("td", { text: check ? (check.passed ? "passes" : "fails") : "–" }),
       el("td", {}, link),
     );
+    // the whole row opens the design, as the plot's markers do (the link for keyboards)
+    tr.addEventListener("click", (ev) => {
+      if (!ev.target.closest("a")) location.href = designUrl(id, i);
+    });
     tbody.append(tr);
   });
   if (!r.front.length && r.closest) {
-    tbody.append(el("tr", {}, el("td", { colspan: "12", text: "No design passes; the closest one:" })));
+    const c = r.closest;
+    const width = heads.length + objs.length + 2;
+    const { failed, unchecked } = verdicts(c.row, r);
+    let why = failed.length ? `fails ${failed.join(", ")}` : "its geometry does not close";
+    if (unchecked.length) why += `; not checked: ${unchecked.join(", ")}`;
+    tbody.append(
+      el("tr", {}, el("td", { colspan: String(width), text: `No design passes; the closest one (${why}):` })),
+    );
+    const link = c.design
+      ? el("a", { href: designUrl(id, "closest"), text: "Open in Design", class: "open-design" })
+      : el("span", { class: "muted", text: "no design to open" });
+    tbody.append(
+      el("tr", { class: "closest" }, ...cells(c.row, "closest"), el("td", { text: "–" }), el("td", {}, link)),
+    );
   }
 }
 

@@ -68,7 +68,7 @@ def test_finds_a_design_meeting_table_2_2_lighter_than_the_prototype(
     design = ElementDesign.from_dict(best["design"])
     metrics = element_metrics(design)
     assert all(v.passed for v in evaluate(metrics, THESIS_TABLE_2_2))
-    # lighter than the prototype by the same mass model (0.615 kg) and than the 565 g
+    # lighter than the prototype by the same mass model (0.609 kg) and than the 565 g
     # Okken (2021) weighed (Table 7.1)
     assert metrics.element_mass_kg < prototype_mass_kg - 0.05
     assert metrics.element_mass_kg < 0.565
