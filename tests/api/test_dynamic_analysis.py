@@ -6,8 +6,10 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import pytest
 from starlette.testclient import TestClient
+from tests.conftest import wait_until
 
 CHIRP = {"kind": "chirp", "amplitude_nm": 1.0, "offset_nm": 2.0, "duration_s": 3.0,
          "f0_hz": 2.0, "f1_hz": 300.0}  # fmt: skip
@@ -157,4 +159,44 @@ def test_a_driven_output_is_analysed_and_says_what_its_prediction_lacks(
     assert t["interaction_torque_rms_nm"] > 2 * locked_rms
     # the tracking response still agrees with the prediction
     assert abs(moved["analysis"]["comparison"]["bandwidth_error_pct"]) < 5
+    client.post("/api/dynamic/disconnect")
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("dynamic-bench")
+def test_lost_frames_leave_the_analysis_on_the_boards_sample_grid(
+    client: TestClient, wait_final: Callable[..., dict[str, Any]]
+) -> None:
+    """A run allowed to lose frames (limits.max_lost_frames) that lost 40 in one gap: the
+    signals are put back on the board's sample grid (the gap interpolated and said), so
+    the measured series stays aligned with the prediction after the gap and the sensor
+    channels are paired with their own sample's set-point (by index the series slid 40
+    samples against the prediction: 0.9 Nm rms after the gap, J off by 4.6 %)."""
+    r = client.post(
+        "/api/dynamic/runs", json={"excitation": CHIRP, "limits": {"max_lost_frames": 100}}
+    )
+    assert r.status_code == 201, r.text
+    run_id = r.json()["id"]
+    bench = client.app.state.magsea.services["dynamic"]
+    assert wait_until(lambda: client.get("/api/dynamic/status").json()["run"]["stored"] > 3000)
+    bench.emulator.drop_frames(40)
+    deadline = time.monotonic() + 30
+    while (run := client.get(f"/api/dynamic/runs/{run_id}").json())["status"] == "running":
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    assert run["status"] == "done" and run["frames_lost"] == 40, run
+    a = client.post(f"/api/dynamic/runs/{run_id}/analysis", json={})
+    assert a.status_code == 202, a.text
+    done = wait_final(client, a.json()["url"], timeout_s=60.0)
+    assert done["status"] == "done", done
+    res = done["result"]
+    assert any("40 sample(s) missing in 1 gap(s)" in n for n in res["notes"]), res["notes"]
+    series = res["series"]
+    assert series["time_s"][-1] == pytest.approx((6000 - 1) / 2000.0, abs=2e-3)
+    diff = np.asarray(series["torque_nm"]) - np.asarray(series["simulated_torque_nm"])
+    half = diff.size // 2  # the gap (20 ms, 1.3 % of the second half) is interpolated
+    before, after = (float(np.percentile(np.abs(d), 95)) for d in (diff[:half], diff[half:]))
+    assert after < 2 * before + 0.005, (before, after)
+    assert abs(res["truth"]["inertia_error_pct"]) < 3
+    assert abs(res["analysis"]["comparison"]["bandwidth_error_pct"]) < 5
     client.post("/api/dynamic/disconnect")

@@ -134,6 +134,21 @@ def run_signals(db: Session, *, run_id: int, data_dir: Path) -> RunSignals:
     if output.get("kind") == "driven":
         notes.append(_DRIVEN_NOTE.format(**{"sweep": "log", **output}))
     sample = np.asarray(si["sample"], dtype=np.int64)
+    channels = {k: np.asarray(si[k], dtype=float) for k in _CHANNELS}
+    # lost frames: every channel back on the board's sample grid (a gap interpolated), so
+    # that the lag below pairs a sample's set-point with its own state and the series
+    # stays aligned with the prediction (which has every sample)
+    grid = np.arange(int(sample[0]), int(sample[-1]) + 1)
+    if grid.size != sample.size:
+        steps = np.diff(sample)
+        missing = int(grid.size - sample.size)
+        notes.append(
+            f"{missing} sample(s) missing in {int(np.count_nonzero(steps > 1))} gap(s), "
+            "linearly interpolated (the set-point, the sensors and the currents alike)"
+        )
+        channels = {k: np.interp(grid, sample, v) for k, v in channels.items()}
+        sample = grid
+    n = int(sample.size)
     # the set-point and current of frames 1..n-1 with the state read at the end of 0..n-2
     t = sample[lag:] / float(run.rate_hz)
     state = slice(0, n - lag)
@@ -142,14 +157,14 @@ def run_signals(db: Session, *, run_id: int, data_dir: Path) -> RunSignals:
         run_id=run_id,
         excitation=excitation,
         time_s=t,
-        setpoint_nm=np.asarray(si["setpoint"], dtype=float)[hold],
-        torque_nm=np.asarray(si["torque_nm"], dtype=float)[state],
-        motor_angle_rad=np.asarray(si["motor_angle_rad"], dtype=float)[state],
-        output_angle_rad=np.asarray(si["output_angle_rad"], dtype=float)[state],
-        current_a=np.asarray(si["current_a"], dtype=float)[hold],
-        current_cmd_a=np.asarray(si["current_cmd_a"], dtype=float)[hold],
+        setpoint_nm=channels["setpoint"][hold],
+        torque_nm=channels["torque_nm"][state],
+        motor_angle_rad=channels["motor_angle_rad"][state],
+        output_angle_rad=channels["output_angle_rad"][state],
+        current_a=channels["current_a"][hold],
+        current_cmd_a=channels["current_cmd_a"][hold],
         first_sample=int(sample[lag]),
-        start_torque_nm=float(np.asarray(si["torque_nm"], dtype=float)[0]),
+        start_torque_nm=float(channels["torque_nm"][0]),
         assumptions=_assumptions_of(run),
         truth=run.truth,
         controller_uploaded=run.controller is not None,
@@ -170,6 +185,12 @@ _DRIVEN_NOTE = (
     "approximate"
 )
 
+
+#: The frames' SI channels the analysis uses.
+_CHANNELS = (
+    "setpoint", "torque_nm", "motor_angle_rad", "output_angle_rad", "current_a",
+    "current_cmd_a",
+)  # fmt: skip
 
 #: Frame flags under which the loop is not the linear one an FRF describes.
 _NONLINEAR_FLAGS = {
