@@ -223,6 +223,38 @@ form.addEventListener("submit", (event) => {
   compute();
 });
 
+// ---- saved plant parameter sets (e.g. identified on the Dynamic page) -------------------
+
+const savedPlants = { list: [] };
+
+async function loadSavedPlants() {
+  const select = document.getElementById("saved-plant");
+  try {
+    savedPlants.list = await api.get(PLANTS);
+  } catch (err) {
+    showError(err);
+    return;
+  }
+  const value = select.value;
+  const items = savedPlants.list.map((x) => el("option", { value: String(x.id), text: `#${x.id} ${x.name}` }));
+  select.replaceChildren(select.options[0], ...items);
+  if (savedPlants.list.some((x) => String(x.id) === value)) select.value = value;
+}
+
+// A picked set fills the plant parameters and recomputes.
+document.getElementById("saved-plant").addEventListener("change", () => {
+  const id = document.getElementById("saved-plant").value;
+  const set = savedPlants.list.find((x) => String(x.id) === id);
+  if (!set) return;
+  for (const input of form.querySelectorAll("input[data-field^='params.']")) {
+    const key = input.dataset.field.split(".")[1];
+    if (key in set.params && set.params[key] !== null) input.value = String(set.params[key]);
+  }
+  compute();
+});
+
+loadSavedPlants();
+
 placeholder("gains-plot", "computing…");
 placeholder("poles-plot", "computing…");
 placeholder("step-plot", "computing…");
@@ -270,7 +302,9 @@ async function savePlant() {
   const { params } = controllerToSave();
   const name = document.getElementById("save-plant-name").value.trim();
   try {
-    return await saveNamed(PLANTS, name, { params });
+    const saved = await saveNamed(PLANTS, name, { params });
+    await loadSavedPlants();
+    return saved;
   } catch (err) {
     if (err.field === "name") err.field = "plant_name";
     throw err;

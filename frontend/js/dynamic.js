@@ -444,7 +444,7 @@ async function savePlant(event) {
   $("save-plant").disabled = true;
   try {
     const out = await api.post(`/api/dynamic/runs/${state.analysedRun}/identify`, body);
-    const where = "the Simulation page lists it under saved plant parameters";
+    const where = "the Control and Simulation pages list it under saved plant parameters";
     $("save-status").textContent = `saved as plant parameter set #${out.saved.id} “${out.saved.name}”: ${where}.`;
   } catch (err) {
     if (err.status === 409) err.message = `${err.message} Choose another name.`;

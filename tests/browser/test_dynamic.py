@@ -75,6 +75,21 @@ def test_chirp_from_the_page_is_measured_simulated_and_identified(page, ui, serv
     assert float(inertia.input_value()) == pytest.approx(
         plant["params"]["motor_inertia_kg_m2"], rel=1e-6
     )
+    # and so does the Control page, whose gains are then computed for it
+    page.goto("/control.html")
+    option = page.locator("#saved-plant option", has_text="emulator chirp (browser)")
+    option.wait_for(state="attached")
+    page.wait_for_selector("#control-status:text-matches('grid points')")
+    page.select_option("#saved-plant", option.get_attribute("value"))
+    inertia = page.locator("#control-form [data-field='params.motor_inertia_kg_m2']")
+    assert float(inertia.input_value()) == pytest.approx(
+        plant["params"]["motor_inertia_kg_m2"], rel=1e-6
+    )
+    damping = page.locator("#control-form [data-field='params.motor_damping_nms_per_rad']")
+    assert float(damping.input_value()) == pytest.approx(
+        plant["params"]["motor_damping_nms_per_rad"], rel=1e-6
+    )
+    page.wait_for_selector("#control-status:text-matches('grid points')")
 
 
 def test_a_driven_output_runs_from_the_page_and_its_analysis_says_so(page, server, console) -> None:
