@@ -200,3 +200,43 @@ def test_lost_frames_leave_the_analysis_on_the_boards_sample_grid(
     assert abs(res["truth"]["inertia_error_pct"]) < 3
     assert abs(res["analysis"]["comparison"]["bandwidth_error_pct"]) < 5
     client.post("/api/dynamic/disconnect")
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("dynamic-bench")
+def test_a_multisine_of_whole_periods_is_analysed_on_all_of_them(
+    client: TestClient, wait_final: Callable[..., dict[str, Any]]
+) -> None:
+    """A multisine run of k whole periods gives k periods to the analysis: the sensor
+    channels' one-sample lag must not cost the last period (it did: 3 periods left 2
+    segments and the analysis failed on 'segment_samples'; 4 periods kept the start's
+    transient because 7999 samples are fewer than 4 periods)."""
+    base = {"kind": "multisine", "amplitude_nm": 0.5, "offset_nm": 2.0, "period_s": 0.25,
+            "f0_hz": 4.0, "f1_hz": 200.0, "lines": 20}  # fmt: skip
+    for periods in (3, 4):
+        run_id = finished_run(client, {**base, "duration_s": 0.25 * periods})
+        r = client.post(f"/api/dynamic/runs/{run_id}/analysis", json={})
+        assert r.status_code == 202, r.text
+        done = wait_final(client, r.json()["url"], timeout_s=60.0)
+        assert done["status"] == "done", (periods, done.get("error"))
+        res = done["result"]
+        measured = res["analysis"]["measured"]
+        assert measured["segment_samples"] == 500
+        left_out = any("first period" in n for n in res["notes"])
+        assert left_out == (periods == 4), res["notes"]
+        assert measured["averages"] == pytest.approx(3.0), measured["averages"]
+        comparison = res["analysis"]["comparison"]
+        assert comparison["bins"] >= 3 and comparison["rms_gain_difference_db"] < 0.5
+    client.post("/api/dynamic/disconnect")
+
+
+def test_a_step_is_not_identified(client: TestClient, check_error: Callable[..., dict]) -> None:
+    """A step excites no band the motor equation can be fitted on (on the emulator its J
+    came out 26-44 % low, with a stated 1.3 % uncertainty, a negative damping and delay):
+    identify refuses it naming run_id, and the analysis says why it has none."""
+    run_id = finished_run(client, {"kind": "step", "amplitude_nm": 1.0, "offset_nm": 2.0,
+                                   "duration_s": 0.5})  # fmt: skip
+    err = check_error(client.post(f"/api/dynamic/runs/{run_id}/identify", json={}), 422,
+                      field="run_id")  # fmt: skip
+    assert "step" in err["message"] and "chirp, multisine or PRBS" in err["message"]
+    client.post("/api/dynamic/disconnect")

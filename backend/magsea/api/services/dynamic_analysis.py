@@ -148,22 +148,27 @@ def run_signals(db: Session, *, run_id: int, data_dir: Path) -> RunSignals:
         )
         channels = {k: np.interp(grid, sample, v) for k, v in channels.items()}
         sample = grid
-    n = int(sample.size)
-    # the set-point and current of frames 1..n-1 with the state read at the end of 0..n-2
-    t = sample[lag:] / float(run.rate_hz)
-    state = slice(0, n - lag)
-    hold = slice(lag, n)
+    # the set-point and current of every frame with the state read at the end of the one
+    # before; the first sample's state (read before the run, not stored) is taken as its
+    # own end's, one sample of the start's transient, so the run keeps all its samples
+    # (a multisine of k whole periods has k to analyse)
+    t = sample / float(run.rate_hz)
+
+    def state(key: str) -> np.ndarray:
+        v = channels[key]
+        return np.concatenate([v[:lag], v[:-lag]]) if lag else v
+
     return RunSignals(
         run_id=run_id,
         excitation=excitation,
         time_s=t,
-        setpoint_nm=channels["setpoint"][hold],
-        torque_nm=channels["torque_nm"][state],
-        motor_angle_rad=channels["motor_angle_rad"][state],
-        output_angle_rad=channels["output_angle_rad"][state],
-        current_a=channels["current_a"][hold],
-        current_cmd_a=channels["current_cmd_a"][hold],
-        first_sample=int(sample[lag]),
+        setpoint_nm=channels["setpoint"],
+        torque_nm=state("torque_nm"),
+        motor_angle_rad=state("motor_angle_rad"),
+        output_angle_rad=state("output_angle_rad"),
+        current_a=channels["current_a"],
+        current_cmd_a=channels["current_cmd_a"],
+        first_sample=int(sample[0]),
         start_torque_nm=float(channels["torque_nm"][0]),
         assumptions=_assumptions_of(run),
         truth=run.truth,
@@ -217,6 +222,14 @@ def _limit_notes(flags: np.ndarray) -> list[str]:
 
 def _identify(sig: RunSignals, options: IdentifyOptions) -> Identification:
     ex = sig.excitation
+    if ex.kind == "step":
+        raise input_error(
+            "run_id",
+            "name a run of a chirp, multisine or PRBS to identify the plant from: a step "
+            "excites no band the motor equation can be fitted on (on the emulator a step "
+            "gave J 26-44 % low with a stated 1.3 % uncertainty)",
+            f"run {sig.run_id}, a step",
+        )
     params = sig.assumptions.params
     current = sig.current_a if options.current == "measured" else sig.current_cmd_a
     try:
