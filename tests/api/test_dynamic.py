@@ -143,3 +143,22 @@ def test_a_bad_controller_upload_is_refused_before_the_run(
     assert "2000 Hz" in check_error(rate, 422, field="excitation.sample_rate_hz")["message"]
     assert client.get("/api/dynamic/runs").json() == []
     client.post("/api/dynamic/disconnect")
+
+
+def test_a_tiny_limit_states_the_range_it_leaves(
+    client: TestClient, check_error: Callable[..., dict]
+) -> None:
+    """Limits far below the set-points: the message gives the range they leave in digits
+    that show it (it said 'at most 0.000 Nm' at the deflection limit '0.0000 rad')."""
+    small = client.post(
+        "/api/dynamic/runs", json={"setpoints": [0.5], "limits": {"deflection_rad": 1e-6}}
+    )
+    err = check_error(small, 422, field="setpoints")
+    assert "0.000 Nm" not in err["message"] and "1e-06 rad" in err["message"], err["message"]
+    assert "3.89e-05 Nm" in err["message"], err["message"]  # k(0) ~ 38.9 Nm/rad times 1e-6
+    weak = client.post(
+        "/api/dynamic/runs", json={"setpoints": [0.5], "limits": {"current_a": 1e-6}}
+    )
+    err = check_error(weak, 422, field="setpoints")
+    assert "+-0.000 Nm" not in err["message"] and "7.38e-07 Nm" in err["message"], err["message"]
+    client.post("/api/dynamic/disconnect")

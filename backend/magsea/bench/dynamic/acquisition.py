@@ -190,6 +190,11 @@ def check_output(output: Any, rate_hz: int) -> None:
         raise input_error("output.f1_hz", "differ from f0_hz for a log sweep", output["f1_hz"])
 
 
+def _digits(v: float, places: int = 3) -> str:
+    """``v`` with ``places`` decimals, or 3 significant digits when that would show 0."""
+    return f"{v:.{places}f}" if abs(v) >= 10.0**-places * 10 else f"{v:.3g}"
+
+
 #: Largest controller upload the board takes (bytes of its JSON).
 MAX_GAINS_BYTES = 1 << 20
 
@@ -504,7 +509,7 @@ class DynamicBench:
                 cap = limits.current_a * p.torque_constant_nm_per_a / p.gear_ratio
                 raise input_error(
                     "setpoints",
-                    f"stay within +-{cap:.3f} Nm (n tau / g within limits.current_a "
+                    f"stay within +-{_digits(cap)} Nm (n tau / g within limits.current_a "
                     f"{limits.current_a:g} A)",
                     peak,
                 )
@@ -524,8 +529,8 @@ class DynamicBench:
         if request.mode != "open_loop" and torque_a > cap_nm:
             raise input_error(
                 "setpoints",
-                f"ask at most {cap_nm:.3f} Nm (the element's torque at the deflection limit "
-                f"{limits.deflection_rad:.4f} rad)",
+                f"ask at most {_digits(cap_nm)} Nm (the element's torque at the deflection "
+                f"limit {_digits(limits.deflection_rad, 4)} rad)",
                 round(torque_a, 4),
             )
         check_output(request.output, rate_hz)
