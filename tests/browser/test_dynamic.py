@@ -92,7 +92,9 @@ def test_chirp_from_the_page_is_measured_simulated_and_identified(page, ui, serv
     page.wait_for_selector("#control-status:text-matches('grid points')")
 
 
-def test_a_driven_output_runs_from_the_page_and_its_analysis_says_so(page, server, console) -> None:
+def test_a_driven_output_runs_from_the_page_and_its_analysis_says_so(
+    page, ui, server, console
+) -> None:
     """The output motor drives the output (transparency) from the page: the run stores its
     output, the analysis runs and says that its prediction holds the output locked, and
     the interaction torque is shown."""
@@ -124,6 +126,7 @@ def test_a_driven_output_runs_from_the_page_and_its_analysis_says_so(page, serve
     assert "the output was driven" in notes and "holds the output locked" in notes
     text = page.inner_text("#transparency")
     assert "interaction torque" in text and "Nm rms" in text
+    ui.screenshot(page, "dynamic-driven-1280")
     # a bad output field is named on the form, no run starts
     console.allow("422")
     page.fill("#drive-f1", "5000")
