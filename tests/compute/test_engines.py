@@ -20,7 +20,7 @@ from tests.conftest import require_optional
 
 from magsea.compute.engines import EngineConfig, engine_config
 from magsea.core.presets import get_preset
-from magsea.core.sweep import SweepSpec, _evaluate_chunk, _physics_curve, iter_values, run_sweep
+from magsea.core.sweep import SweepSpec, _evaluate_chunk, _physics_curves, iter_values, run_sweep
 from magsea.errors import InputError, JobCancelled
 
 BASE = get_preset("okken2021-prototype-physics")
@@ -140,7 +140,7 @@ def test_two_workers_give_the_local_rows_scaled_and_physics(dask_engine):
     assert _same_rows(rows, run_sweep(PHYSICS).rows)
     # each magnet size computed once, on the workers; the curves scattered once and every
     # chunk handed the scattered future, not a copy of the curves
-    sizes = [args[0] for fn, args in recording.submitted if fn is _physics_curve]
+    sizes = [k for fn, args in recording.submitted if fn is _physics_curves for k, _ in args[0]]
     chunks = [args for fn, args in recording.submitted if fn is _evaluate_chunk]
     assert len(sizes) == len(set(sizes)) == 3
     assert len(chunks) == math.ceil(PHYSICS.size / 5)
@@ -186,7 +186,7 @@ def test_an_optimisation_on_two_workers_finds_the_local_front(dask_engine):
     assert there["evaluations"] == here["evaluations"] == 60
     # the curves: computed on the workers, once per size, each scattered once; the chunks
     # carry the scattered futures
-    sizes = [args[0] for fn, args in recording.submitted if fn is _physics_curve]
+    sizes = [k for fn, args in recording.submitted if fn is _physics_curves for k, _ in args[0]]
     assert len(sizes) == len(set(sizes)) == there["curves_computed"] == here["curves_computed"]
     assert [type(h).__name__ for _, h in recording.shared] == ["Future"] * len(sizes)
     chunks = [args for fn, args in recording.submitted if fn is _evaluate_rows]

@@ -234,6 +234,35 @@ def test_physics_curves_are_shared_once_or_handed_per_chunk_beyond_the_limit(mon
         assert [len(args[2]) for args in each.chunks] == [1, 1, 1]
 
 
+def test_physics_curves_on_an_executor_go_a_few_sizes_per_task():
+    import magsea.core.sweep as sweep_module
+
+    base = get_preset("okken2021-prototype-physics")
+    spec = SweepSpec(base=base, force_model="physics",
+                     grid={"magnet_height_m": iter_values(0.006, 0.012, 20)})  # fmt: skip
+    tasks = []
+
+    class Counting:
+        window = 2
+
+        def __init__(self, pool: cf.Executor) -> None:
+            self.pool = pool
+
+        def submit(self, fn, *args):
+            if fn is sweep_module._physics_curves:
+                tasks.append([key for key, _ in args[0]])
+            return self.pool.submit(fn, *args)
+
+    seen: list[float] = []
+    with cf.ThreadPoolExecutor(2) as pool:
+        rows = run_sweep(spec, executor=Counting(pool), progress=seen.append).rows
+    assert rows == run_sweep(spec).rows
+    # 20 sizes, a window of 2: CURVES_PER_TASK (8) a task, each size once
+    assert [len(t) for t in tasks] == [8, 8, 4]
+    assert len({k for t in tasks for k in t}) == 20
+    assert seen[:3] == pytest.approx([0.9 * 8 / 20, 0.9 * 16 / 20, 0.9])
+
+
 def test_progress_reaches_one_and_cancel_stops(proto):
     spec = SweepSpec(base=proto, grid={"free_travel_rad": iter_values(0.05, 0.3, 100)})
     seen: list[float] = []

@@ -11,9 +11,9 @@ Two engines:
 
 On Dask the chunks go through ``Client.get_executor()`` (``concurrent.futures`` futures,
 so the core's progress, bounded window and cancellation work unchanged), the physics
-force curves are computed on the workers one task per magnet size and scattered to every
-worker once (:meth:`DaskExecutor.share`), and a chunk whose worker dies is run again
-elsewhere by the scheduler (``allowed_failures`` deaths per chunk on the embedded cluster;
+force curves are computed on the workers (each size once, up to 8 a task) and scattered
+to every worker once (:meth:`DaskExecutor.share`), and a chunk whose worker dies is run
+again elsewhere by the scheduler (``allowed_failures`` deaths per chunk on the embedded cluster;
 an external scheduler has its own ``distributed.scheduler.allowed-failures``).
 """
 

@@ -627,7 +627,7 @@ class _Evaluator:
                     self.check_cancel()
                     self.curves[keys[j]] = _physics_curve(keys[j], self.reach_m)
             return
-        # elsewhere: the new sizes are computed there, one task each, and (an executor
+        # elsewhere: the new sizes are computed there, a few a task, and (an executor
         # that can) each is placed with the workers once; chunks then carry its handle
         missing = {keys[j]: self.reach_m for j in np.flatnonzero(feasible)}
         missing = {k: v for k, v in missing.items() if k not in self.curves}

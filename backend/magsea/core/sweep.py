@@ -50,11 +50,11 @@ distributed engine with a ``concurrent.futures``-style interface can be plugged 
 (``magsea.compute.engines`` wraps a Dask cluster). At most a window of chunks is in
 flight at a time and their rows come back in sweep order (:func:`iter_sweep`), so a
 sweep of a million designs never holds all of them outside the caller. On an executor
-that is not the calling thread, the physics curves are computed there too, one task per
-magnet size, and an executor with ``share(value)`` (:class:`SharingExecutor`; Dask's
-scatter) receives them once, so the chunks refer to one shared copy instead of carrying
-the curves each (up to :data:`SHARE_SIZES_MAX` sizes; beyond, and on other executors,
-each chunk carries the curves of its own designs only).
+that is not the calling thread, the physics curves are computed there too, each size
+once (up to :data:`CURVES_PER_TASK` sizes a task), and an executor with ``share(value)``
+(:class:`SharingExecutor`; Dask's scatter) receives them once, so the chunks refer to one
+shared copy instead of carrying the curves each (up to :data:`SHARE_SIZES_MAX` sizes;
+beyond, and on other executors, each chunk carries the curves of its own designs only).
 """
 
 from __future__ import annotations
@@ -695,7 +695,7 @@ def physics_curves(
         Checked before each size (while waiting, on an executor); when it returns True,
         :class:`JobCancelled` is raised.
     executor : Executor, optional
-        Where the sizes are computed, one task each; default the calling thread.
+        Where the sizes are computed (a few a task); default the calling thread.
 
     Returns
     -------
@@ -737,13 +737,28 @@ def _curves_of(
             if progress is not None:
                 progress(done / len(reach))
         return out
-    calls = ((_physics_curve, (key, gap)) for key, gap in reach.items())
+    # a few sizes per task: enough tasks to fill the window, none shorter than it must be
+    # (a task costs the scheduler and the round trip more than a tenth of a curve)
+    window = max(1, int(getattr(executor, "window", DEFAULT_WINDOW)))
+    per_task = max(1, min(CURVES_PER_TASK, math.ceil(len(reach) / window)))
+    items = list(reach.items())
+    batches = [items[i : i + per_task] for i in range(0, len(items), per_task)]
+    calls = ((_physics_curves, (batch,)) for batch in batches)
     results = _in_order(executor, calls, cancel=_cancel_check(cancel))
-    for done, (key, curve) in enumerate(zip(reach, results, strict=True), start=1):
-        out[key] = curve
+    for batch, curves in zip(batches, results, strict=True):
+        out.update(zip((key for key, _ in batch), curves, strict=True))
         if progress is not None:
-            progress(done / len(reach))
+            progress(len(out) / len(reach))
     return out
+
+
+#: Most magnet sizes one task computes on an executor (:func:`_curves_of`).
+CURVES_PER_TASK = 8
+
+
+def _physics_curves(items: Sequence[tuple[SizeKey, float]]) -> list[ForceCurve]:
+    """:func:`_physics_curve` of each ``(size, largest gap)`` (one task on a worker)."""
+    return [_physics_curve(key, gap) for key, gap in items]
 
 
 def _design_of(spec: EvaluationSettings, g: Mapping[str, Any]) -> ElementDesign:
@@ -1063,7 +1078,7 @@ def run_sweep(
     executor : Executor, optional
         Where chunks run. Default: a pool of local processes for scaled sweeps larger
         than two chunks, otherwise the calling thread. On any other executor than the
-        calling thread, the physics curves are computed there too (one task per size).
+        calling thread, the physics curves are computed there too (a few sizes a task).
     chunk_size : int, optional
         Designs per chunk.
 
