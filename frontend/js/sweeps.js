@@ -310,10 +310,16 @@ function fillColumnSelects(columns) {
   for (const f of rangeFilters) fillColumnSelect(f.column, columns, "", { blank: "(no range)" });
 }
 
-// Rows the page holds at a time: a larger sweep (its rows in a Parquet file on the
-// server) is shown a block at a time, paged with the block buttons.
-export const BLOCK_ROWS = 20000;
+// Rows the page holds at a time (the address's ?block=, at least 100; default 20,000): a
+// larger sweep (its rows in a Parquet file on the server) is shown a block at a time,
+// paged with the block buttons.
+export const BLOCK_ROWS = blockRows(new URLSearchParams(location.search).get("block"));
 const PAGE = 1000;
+
+function blockRows(text) {
+  const n = Math.round(Number(text));
+  return text !== null && Number.isFinite(n) && n >= 100 ? n : 20000;
+}
 
 async function fetchRows(id, start) {
   const rows = [];

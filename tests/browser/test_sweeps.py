@@ -254,3 +254,30 @@ def test_results_table_sorts_filters_marks_the_pareto_front_and_exports(page, se
     # A reload brings the same sweep back from the address.
     page.reload()
     page.wait_for_selector(f"#result-summary:text('sweep #{sweep_id}: 45 designs')")
+
+
+def test_a_sweep_larger_than_the_block_is_paged_by_blocks(page, server) -> None:
+    """The page holds ?block= rows at a time; its counts are the whole sweep's."""
+    grid = {"n_arms": [2, 3, 4, 5, 6], "free_travel_rad": [0.04 + 0.004 * i for i in range(50)]}
+    created = server.api("POST", "/api/sweeps", {"grid": grid})
+    url = f"/api/sweeps/{created['id']}?limit=1"
+    for _ in range(300):
+        stored = server.api("GET", url)
+        if stored["status"] == "done":
+            break
+        page.wait_for_timeout(100)
+    assert stored["status"] == "done" and stored["n_rows"] == 250
+    page.goto(f"/sweeps.html?sweep={created['id']}&block=100")
+    page.wait_for_selector("#block-text:text('designs 1–100 of 250')")
+    summary = page.inner_text("#result-summary")
+    assert "250 designs" in summary and "ran on local" in summary
+    assert page.locator("#block-previous").is_disabled()
+    page.click("#block-next")
+    page.wait_for_selector("#block-text:text('designs 101–200 of 250')")
+    page.click("#block-next")
+    page.wait_for_selector("#block-text:text('designs 201–250 of 250')")
+    assert page.locator("#block-next").is_disabled()
+    first = page.locator("#results-table tbody tr").first.inner_text()
+    assert first.split()[0].lstrip("#") in {str(i) for i in range(200, 250)}
+    page.click("#block-previous")
+    page.wait_for_selector("#block-text:text('designs 101–200 of 250')")
