@@ -153,6 +153,18 @@ def test_two_workers_give_the_local_rows_scaled_and_physics(dask_engine):
 
 @pytest.mark.slow
 @pytest.mark.xdist_group("dask")
+def test_embedded_workers_keep_glibc_s_dynamic_mmap_threshold(dask_engine):
+    # the nanny's default MALLOC_TRIM_THRESHOLD_ made every large numpy temporary an
+    # mmap/munmap pair: a Magpylib curve took 2-3 times as long on a worker as here
+    client = dask_engine.executor().client
+    ours = os.environ.get("MALLOC_TRIM_THRESHOLD_")
+    assert set(client.run(os.environ.get, "MALLOC_TRIM_THRESHOLD_").values()) == {ours}
+    # the other settings of the nanny stay: one BLAS/OpenMP thread a single-threaded worker
+    assert set(client.run(os.environ.get, "OMP_NUM_THREADS").values()) == {"1"}
+
+
+@pytest.mark.slow
+@pytest.mark.xdist_group("dask")
 def test_a_worker_killed_mid_sweep_loses_and_duplicates_no_row(dask_engine, tmp_path: Path):
     executor = dask_engine.executor()
     marker = tmp_path / "killed"
@@ -230,10 +242,11 @@ def test_cancel_stops_the_sweep_and_its_tasks(dask_engine, tmp_path: Path):
 
 
 @pytest.mark.slow
-def test_cli_dask_engine_writes_the_local_csv(tmp_path: Path):
+@pytest.mark.parametrize("model", ["physics", "scaled"])
+def test_cli_dask_engine_writes_the_local_csv(tmp_path: Path, model: str):
     require_optional("dask distributed", "MAGSEA_REQUIRE_DASK", module="distributed")
     args = ["sweep", "--axis", "n_arms=2,3,4", "--axis", "free_travel_deg=3:15:10",
-            "--force-model", "physics", "--axis", "magnet_height_mm=8,12"]  # fmt: skip
+            "--force-model", model, "--axis", "magnet_height_mm=8,12"]  # fmt: skip
     run = [sys.executable, "-c", "from magsea.cli import main; raise SystemExit(main())"]
     local = subprocess.run([*run, *args], capture_output=True, text=True, timeout=60)
     out = tmp_path / "d.csv"

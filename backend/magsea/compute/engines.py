@@ -41,6 +41,8 @@ ENGINES: tuple[Engine, ...] = ("local", "dask")
 #: The environment variable naming an existing scheduler.
 SCHEDULER_ENV = "MAGSEA_DASK_SCHEDULER"
 MAX_WORKERS = 256
+#: The Dask setting whose None leaves the embedded workers' malloc trim threshold unset.
+_TRIM_KEY = "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_"
 _ADDRESS = re.compile(r"^(tcp|tls|ucx|ws|wss)://[^\s/:]+(:\d{1,5})?/?$")
 
 
@@ -235,7 +237,13 @@ class DaskEngine:
         cfg = self.config
         try:
             if cfg.embedded:
-                settings = {"distributed.scheduler.allowed-failures": cfg.allowed_failures}
+                settings = {
+                    "distributed.scheduler.allowed-failures": cfg.allowed_failures,
+                    # the nanny's MALLOC_TRIM_THRESHOLD_ (65536) turns off glibc's dynamic
+                    # mmap threshold: every large numpy temporary is mapped and unmapped,
+                    # and a Magpylib curve took 2-3 times as long on a worker as here
+                    _TRIM_KEY: None,
+                }
                 with dask.config.set(settings):
                     self._cluster = distributed.LocalCluster(
                         n_workers=cfg.embedded_workers, threads_per_worker=1, processes=True,
