@@ -75,7 +75,7 @@ class Settings(BaseSettings):
         description="Largest estimated single-core time of one 3-D verification, s.",
     )  # fmt: skip
 
-    # Where sweeps (and optimisations) run, see the README's "Engines" section.
+    # Where sweeps and optimisations run, see the README's "the local or the Dask engine".
     engine: Literal["local", "dask"] = Field(
         default="local",
         description="local: this machine's processes; dask: a Dask cluster (magsea[dask]).",

@@ -84,13 +84,15 @@ def test_meta_names_the_local_engine(client) -> None:
 
 
 @pytest.mark.parametrize(
-    ("overrides", "field"),
+    ("overrides", "field", "says"),
     [
-        ({"dask_workers": 2}, "dask_workers"),
-        ({"engine": "dask", "dask_scheduler": "x"}, "dask_scheduler"),
+        ({"dask_workers": 2}, "dask_workers", "needs MAGSEA_ENGINE=dask"),
+        ({"engine": "dask", "dask_scheduler": "x"}, "dask_scheduler", "received 'x'"),
+        ({"engine": "dask", "dask_scheduler": "tcp://h:8786", "dask_workers": 2}, "dask_workers",
+         "received 2"),
     ],
-)
-def test_dask_settings_are_checked_at_start(overrides, field) -> None:
+)  # fmt: skip
+def test_dask_settings_are_checked_at_start(overrides, field, says) -> None:
     from magsea.api.app import create_app
     from magsea.config import Settings
     from magsea.errors import MagseaError
@@ -98,6 +100,29 @@ def test_dask_settings_are_checked_at_start(overrides, field) -> None:
     with pytest.raises(MagseaError) as exc:
         create_app(Settings(**overrides))
     assert exc.value.field == field
+    # the message names the environment variable, and what is wrong with it
+    assert f"MAGSEA_{field.upper()}" in exc.value.message and says in exc.value.message
+
+
+@pytest.mark.parametrize(("name", "value"), [("dask_workers", 0), ("dask_workers", -1),
+                                             ("engine", "foo")])  # fmt: skip
+def test_out_of_range_engine_settings_name_the_setting(name, value) -> None:
+    from pydantic import ValidationError
+
+    from magsea.config import Settings
+
+    with pytest.raises(ValidationError) as exc:
+        Settings(**{"engine": "dask", name: value})
+    [error] = exc.value.errors()
+    assert error["loc"] == (name,) and error["input"] == value
+
+
+@pytest.mark.parametrize("name", ["engine", "workers", "scheduler"])
+def test_a_sweep_body_cannot_choose_the_engine(client, check_error, name) -> None:
+    # the engine is the server's (MAGSEA_ENGINE), not a request's: the field is refused
+    body = {"grid": {"n_arms": [2, 3]}, name: "dask" if name == "engine" else 0}
+    error = check_error(client.post("/api/sweeps", json=body), 422, field=name)
+    assert name in error["message"]
 
 
 @pytest.mark.slow

@@ -28,5 +28,9 @@ def compute_config(settings: Settings) -> EngineConfig:
             "dask", workers=settings.dask_workers, scheduler=settings.dask_scheduler
         )
     except MagseaError as exc:
-        exc.field = f"dask_{exc.field}" if exc.field in ("workers", "scheduler") else exc.field
-        raise
+        if exc.field not in ("workers", "scheduler"):
+            raise
+        # the engine's "Input scheduler must ..." names the variable the value came from
+        name = f"dask_{exc.field}"
+        msg = exc.message.replace(f"Input {exc.field} ", f"Setting MAGSEA_{name.upper()} ", 1)
+        raise type(exc)(msg, field=name, value=exc.value, allowed=exc.allowed) from None
