@@ -196,3 +196,27 @@ def test_a_driven_output_under_torque_control_is_transparent(make_bench: MakeBen
     assert np.sqrt(np.mean(tau**2)) < 0.1 * held  # the loop follows: little torque
     with pytest.raises(InputError, match=r"output.f1_hz must be within \(0.001, 1000\]"):
         bench.check_run(RunRequest("torque", [0.0], output={**drive, "f1_hz": 5000.0}), 2000)
+
+
+def test_a_loop_at_the_drives_current_clamp_does_not_trip_on_its_noise(
+    make_bench: MakeBench,
+) -> None:
+    """With the default limits a run whose loop saturates (the drive clamps at its 15 A
+    peak) runs to its end with the frames flagged current-limited: the measured current
+    at the clamp plus its noise is no fault (the host tripped at 'measured current
+    15.003 A beyond 15 A'); a run's own lower limit still trips, and set-points still stay
+    within what the drive's peak current gives."""
+    bench = make_bench()
+    prbs = Excitation(kind="prbs", amplitude_nm=1.0, offset_nm=2.0, duration_s=0.5,
+                      prbs_order=10, clock_divider=2)  # fmt: skip
+    run_id = bench.start_run(RunRequest("torque", prbs.signal().setpoint_nm))
+    run = finish(bench, run_id)
+    assert run["status"] == "done", run
+    flags = columns(bench, run_id)["flags"]
+    assert np.mean((flags & P.FLAG_CURRENT_LIMITED) != 0) > 0.05
+    assert run["limits"]["current_a"] > 15.0
+    with pytest.raises(InputError, match=r"stay within \+-11\.074 Nm \(n tau / g within the"):
+        bench.check_run(RunRequest("torque", [0.0, 11.2]), 2000)
+    low = bench.start_run(RunRequest("torque", prbs.signal().setpoint_nm,
+                                     limits=SafetyLimits(current_a=10.0)))  # fmt: skip
+    assert finish(bench, low)["trip_reason"] == "over_current"

@@ -21,8 +21,8 @@ class DynamicConnectIn(StrictModel):
 
 
 class LimitsIn(StrictModel):
-    """Safety limits of a run; missing values come from the plant (peak current, 95 %
-    of the free travel)."""
+    """Safety limits of a run; missing values come from the plant (5 % above the drive's
+    peak current, where it clamps; 95 % of the free travel)."""
 
     current_a: float | None = Field(default=None, gt=0, le=100)
     deflection_rad: float | None = Field(default=None, gt=0, le=3.2)

@@ -74,6 +74,15 @@ class FrameStore(Protocol):
     def close(self) -> None: ...
 
 
+#: How far above the drive's peak current (its clamp) the default over-current trip sits.
+CLAMP_MARGIN = 0.05
+
+
+def drive_peak_current_a(plant: Any) -> float:
+    """The current the drive delivers at most (its clamp), A."""
+    return float(plant.drivetrain.peak_current_a) if plant.drivetrain is not None else 15.0
+
+
 @dataclass
 class SafetyLimits:
     """Limits of a run (host and board). ``None``: from the plant (see ``resolved``)."""
@@ -85,11 +94,13 @@ class SafetyLimits:
     board_watchdog_ms: int = 1000
 
     def resolved(self, plant: Any) -> SafetyLimits:
-        """Defaults: the drivetrain's peak current, 95 % of the free travel."""
-        peak = plant.drivetrain.peak_current_a if plant.drivetrain is not None else 15.0
+        """Defaults: :data:`CLAMP_MARGIN` above the drivetrain's peak current (where the
+        drive clamps: a loop that saturates measures the clamp plus noise, no fault), 95 %
+        of the free travel."""
+        peak = drive_peak_current_a(plant)
         travel = plant.stop.travel_rad if plant.stop is not None else math.radians(20.0)
         out = SafetyLimits(
-            self.current_a if self.current_a is not None else float(peak),
+            self.current_a if self.current_a is not None else (1.0 + CLAMP_MARGIN) * peak,
             self.deflection_rad if self.deflection_rad is not None else 0.95 * float(travel),
             self.max_lost_frames,
             self.frame_timeout_s,
@@ -497,20 +508,23 @@ class DynamicBench:
         p = self.plant.params
         peak = float(np.max(np.abs(sp)))
         assert limits.current_a is not None and limits.deflection_rad is not None
+        # what the set-points may ask: the run's limit or the drive's clamp, the lower
+        drive = drive_peak_current_a(self.plant)
+        if limits.current_a < drive:
+            i_cap, which = limits.current_a, "limits.current_a"
+        else:
+            i_cap, which = drive, "the drive's peak current"
         if request.mode == "current":
-            if peak > limits.current_a:
-                raise input_error(
-                    "setpoints", f"stay within +-{limits.current_a:g} A (limits.current_a)", peak
-                )
+            if peak > i_cap:
+                raise input_error("setpoints", f"stay within +-{i_cap:g} A ({which})", peak)
             torque_a = peak * p.torque_constant_nm_per_a / p.gear_ratio
         elif request.mode == "torque":
             i_needed = peak * p.gear_ratio / p.torque_constant_nm_per_a
-            if i_needed > limits.current_a:
-                cap = limits.current_a * p.torque_constant_nm_per_a / p.gear_ratio
+            if i_needed > i_cap:
+                cap = i_cap * p.torque_constant_nm_per_a / p.gear_ratio
                 raise input_error(
                     "setpoints",
-                    f"stay within +-{_digits(cap)} Nm (n tau / g within limits.current_a "
-                    f"{limits.current_a:g} A)",
+                    f"stay within +-{_digits(cap)} Nm (n tau / g within {which} {i_cap:g} A)",
                     peak,
                 )
             torque_a = peak
