@@ -65,6 +65,7 @@ STUDIO_PATHS = (
     "/api/control",
     "/api/simulations",
     "/api/paper",
+    "/api/dynamic",
 )
 MODES = (schemathesis.GenerationMode.POSITIVE, schemathesis.GenerationMode.NEGATIVE)
 

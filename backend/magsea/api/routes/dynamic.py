@@ -13,8 +13,7 @@ import contextlib
 import json
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
-from fastapi.responses import PlainTextResponse
+from fastapi import APIRouter, Query, Response, WebSocket, WebSocketDisconnect
 from starlette.concurrency import run_in_threadpool
 
 from magsea.api.deps import ContextDep, DbDep, SettingsDep, get_context
@@ -120,15 +119,13 @@ def frames(
 @router.get(
     "/dynamic/runs/{run_id}/frames.csv",
     summary="Every frame of a run as CSV",
-    response_class=PlainTextResponse,
-    responses=errors(404),
+    response_class=Response,
+    responses={200: {"content": {"text/csv": {}}, "description": "CSV"}} | errors(404, 422),
 )
-def frames_csv(run_id: Id, db: DbDep, settings: SettingsDep) -> PlainTextResponse:
+def frames_csv(run_id: Id, db: DbDep, settings: SettingsDep) -> Response:
     """Download the frames (SI columns)."""
     text = service.frames_csv(db, run_id=run_id, data_dir=settings.data_dir)
-    return PlainTextResponse(
-        text, media_type="text/csv", headers=attachment(f"dynamic-run-{run_id}.csv")
-    )
+    return Response(text, media_type="text/csv", headers=attachment(f"dynamic-run-{run_id}.csv"))
 
 
 @router.websocket("/dynamic/stream")  # messages: see the module docstring
