@@ -162,3 +162,53 @@ def test_a_tiny_limit_states_the_range_it_leaves(
     err = check_error(weak, 422, field="setpoints")
     assert "+-0.000 Nm" not in err["message"] and "7.38e-07 Nm" in err["message"], err["message"]
     client.post("/api/dynamic/disconnect")
+
+
+def test_every_leaf_of_a_run_given_hostile_values_is_a_4xx_naming_it(client: TestClient) -> None:
+    """One leaf of a valid run (excitation, limits, driven output, mode, name) at a time
+    is NaN, +-inf, 1e308, 5e-324, 2**63, a lone surrogate, a huge string...: every answer
+    is a 201 or a 4xx in the error shape that names a field, never a 500 (a lone surrogate
+    in excitation.kind was: the error echoed it and could not be encoded)."""
+    import json as _json
+
+    body: dict[str, Any] = {
+        "mode": "torque",
+        "name": "fuzz",
+        "excitation": {"kind": "chirp", "amplitude_nm": 0.3, "offset_nm": 0.1,
+                       "duration_s": 0.02, "f0_hz": 20.0, "f1_hz": 200.0, "sweep": "log"},
+        "limits": {"current_a": 10.0, "deflection_rad": 0.1, "max_lost_frames": 5,
+                   "frame_timeout_s": 1.0, "board_watchdog_ms": 1000},
+        "output": {"kind": "driven", "velocity_amplitude_rad_per_s": 0.5, "f0_hz": 1.0,
+                   "f1_hz": 5.0, "sweep": "linear"},
+    }  # fmt: skip
+    numbers: list[Any] = [float("nan"), float("inf"), float("-inf"), 1e308, 5e-324, -1.0,
+                          2**63, None]  # fmt: skip
+    strings: list[Any] = ["", "\ud800", "x" * 5000, 3]
+    leaves = [(group, key) for group in ("excitation", "limits", "output") for key in body[group]]
+    leaves += [(None, "mode"), (None, "name")]
+    idle = lambda: client.get("/api/dynamic/status").json()["run"] is None  # noqa: E731
+    assert client.post("/api/dynamic/runs", json=body).status_code == 201
+    failures, count, last = [], 0, ""
+    for group, key in leaves:
+        original = body[group][key] if group else body[key]
+        for value in strings if isinstance(original, str) else numbers:
+            mutated = _json.loads(_json.dumps(body))
+            (mutated[group] if group else mutated)[key] = value
+            assert wait_until(idle, 10.0), last
+            raw = _json.dumps(mutated, allow_nan=True).encode()
+            r = client.post(
+                "/api/dynamic/runs", content=raw, headers={"content-type": "application/json"}
+            )
+            count += 1
+            what = last = f"{group}.{key}={value!r:.30} -> {r.status_code}"
+            if r.status_code == 201:  # a valid run (None: a default, e.g. 10 s): end it
+                client.post("/api/dynamic/stop")
+            if r.status_code >= 500 or r.status_code not in (201, 409, 413, 422):
+                failures.append(f"{what}: {r.status_code} {r.text[:200]}")
+            elif r.status_code >= 400:
+                error = r.json().get("error") or {}
+                if not error.get("field") or not error.get("message"):
+                    failures.append(f"{what}: no field named: {r.text[:200]}")
+    assert count > 100 and not failures, "\n".join(failures)
+    assert wait_until(idle, 10.0)
+    client.post("/api/dynamic/disconnect")

@@ -176,3 +176,13 @@ def test_multisine_with_bins_round_trips_without_a_band():
     d = ex.to_dict()
     assert d["bins"] == [3, 7] and d["excited_bins"] == [3, 7] and "f1_hz" not in d
     assert parse_excitation(d).to_dict() == d
+
+
+@pytest.mark.parametrize("f0", [5e-324, 1e-310, 1e-9])
+def test_a_subnormal_start_frequency_is_refused_by_name(f0: float) -> None:
+    """f0_hz far below any sweep that runs (a 5e-324 Hz chirp overflowed in the sweep's
+    log: a RuntimeWarning and a 500 from POST /api/dynamic/runs)."""
+    with pytest.raises(InputError, match=r"Input f0_hz must be in \[0\.001, 10000\]"):
+        parse_excitation({"kind": "chirp", "f0_hz": f0, "f1_hz": 200.0, "duration_s": 1.0})
+    slow = parse_excitation({"kind": "chirp", "f0_hz": 1e-3, "f1_hz": 900.0, "duration_s": 600})
+    assert np.all(np.isfinite(slow.signal().setpoint_nm))

@@ -75,8 +75,31 @@ class UnauthorizedError(MagseaError):
 def error_body(
     code: str, message: str, field: str | None = None, details: Any = None
 ) -> dict[str, Any]:
-    """Build the error document."""
-    return {"error": {"code": code, "message": message, "field": field, "details": details}}
+    """Build the error document (text that UTF-8 cannot carry, e.g. a lone surrogate an
+    input echoed back, is escaped)."""
+    return {
+        "error": {
+            "code": code,
+            "message": _utf8_safe(message),
+            "field": _utf8_safe(field),
+            "details": _utf8_safe(details),
+        }
+    }
+
+
+def _utf8_safe(value: Any) -> Any:
+    """``value`` with every string encodable as UTF-8 (lone surrogates as ``\\udXXX``)."""
+    if isinstance(value, str):
+        try:
+            value.encode("utf-8")
+        except UnicodeEncodeError:
+            return value.encode("utf-8", "backslashreplace").decode("utf-8")
+        return value
+    if isinstance(value, dict):
+        return {_utf8_safe(k): _utf8_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_utf8_safe(v) for v in value]
+    return value
 
 
 def _jsonable(value: Any) -> Any:

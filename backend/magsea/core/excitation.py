@@ -65,15 +65,15 @@ LIMITS: dict[str, tuple[float, float]] = {
     "amplitude_nm": (-100.0, 100.0),
     "offset_nm": (-100.0, 100.0),
     "step_time_s": (0.0, 600.0),
-    "f0_hz": (0.0, 10_000.0),
-    "f1_hz": (0.0, 10_000.0),
+    "f0_hz": (1e-3, 10_000.0),  # 1 mHz: below it a sweep of at most 600 s has no cycle
+    "f1_hz": (1e-3, 10_000.0),
     "period_s": (0.0, 600.0),
     "lines": (1.0, 2000.0),
     "prbs_order": (2.0, 31.0),
     "clock_divider": (1.0, 10_000.0),
     "seed": (1.0, 2.0**31 - 1.0),
 }
-_OPEN_LOW = {"duration_s", "period_s", "f0_hz", "f1_hz"}
+_OPEN_LOW = {"duration_s", "period_s"}
 _INTEGER = {"lines", "prbs_order", "clock_divider", "seed"}
 #: Most samples of one signal (60 s at 5 kHz is 3e5; ten minutes at 20 kHz is 1.2e7).
 MAX_SAMPLES = 12_000_000
