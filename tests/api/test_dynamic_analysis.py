@@ -240,3 +240,21 @@ def test_a_step_is_not_identified(client: TestClient, check_error: Callable[...,
                       field="run_id")  # fmt: skip
     assert "step" in err["message"] and "chirp, multisine or PRBS" in err["message"]
     client.post("/api/dynamic/disconnect")
+
+
+def test_analysis_options_that_leave_no_response_are_refused_up_front(
+    client: TestClient, check_error: Callable[..., dict]
+) -> None:
+    """settle_s or segment_samples that leave too little of the run are a 422 naming the
+    option the user set (they were a 202 and a failed job blaming segment_samples, 'in
+    [16, 0]', for a settle_s)."""
+    run_id = finished_run(client, {**CHIRP, "duration_s": 1.0})
+    url = f"/api/dynamic/runs/{run_id}/analysis"
+    err = check_error(client.post(url, json={"settle_s": 0.99}), 422, field="settle_s")
+    assert "below 0.968 s" in err["message"] and "0.99" in err["message"], err["message"]
+    err = check_error(client.post(url, json={"segment_samples": 2**22}), 422,
+                      field="segment_samples")  # fmt: skip
+    assert "2000" in err["message"], err["message"]
+    check_error(client.post(url, json={"segment_samples": 1500}), 422, field="segment_samples")
+    assert client.post(url, json={"settle_s": 0.2}).status_code == 202
+    client.post("/api/dynamic/disconnect")

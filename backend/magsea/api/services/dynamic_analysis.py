@@ -22,6 +22,7 @@ core analyses (:mod:`magsea.core.frequency_response`, :mod:`magsea.core.identify
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -407,6 +408,49 @@ def _analysis_in_child(
     )
 
 
+#: Fewest samples a frequency response is estimated from.
+MIN_FRF_SAMPLES = 64
+
+
+def check_options(sig: RunSignals, body: AnalysisIn) -> None:
+    """Refuse, before the job, options that leave the run no frequency response: a
+    ``settle_s`` or ``segment_samples`` beyond what the run has, or too few averages
+    (the measured estimate alone is made here; it is quick next to the prediction)."""
+    ex = sig.excitation
+    if ex.kind == "step":
+        return
+    n = int(sig.time_s.size)
+    fs = ex.sample_rate_hz
+    keep = n - round(body.settle_s * fs)
+    if keep < MIN_FRF_SAMPLES:
+        raise input_error(
+            "settle_s",
+            f"leave at least {MIN_FRF_SAMPLES} samples of run {sig.run_id} ({n} samples, "
+            f"{n / fs:g} s): be below {(n - MIN_FRF_SAMPLES) / fs:g} s",
+            body.settle_s,
+        )
+    if body.segment_samples is not None and body.segment_samples > keep:
+        raise input_error(
+            "segment_samples",
+            f"be at most the {keep} samples analysed (run {sig.run_id}'s {n} after settle_s)",
+            body.segment_samples,
+        )
+    kw: dict[str, Any] = {}
+    if body.segment_samples is not None:
+        kw["segment_samples"] = body.segment_samples
+    try:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            analyse(
+                ex, sig.time_s, sig.setpoint_nm, sig.torque_nm, current_a=sig.current_a,
+                settle_s=body.settle_s, **kw,
+            )  # fmt: skip
+    except MagseaError:
+        raise
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+        return  # not an option's fault: the job runs and reports it
+
+
 def _work(run_id: int, sig: RunSignals, body: AnalysisIn) -> Any:
     def work(ctx: JobContext) -> Store:
         ctx.progress(0.0)
@@ -426,6 +470,7 @@ def start_analysis(
 ) -> JSONResponse:
     """Check the run, store the analysis job and queue it; answer 202 with its id."""
     sig = run_signals(db, run_id=run_id, data_dir=data_dir)
+    check_options(sig, body)
     inputs = {"run_id": run_id, **body.model_dump(mode="json")}
     record = repo.create_simulation_run(db, inputs=inputs, kind=ANALYSIS_KIND)
     lane: Lane = "long" if sig.time_s.size > 200_000 else "short"
