@@ -135,3 +135,31 @@ def test_a_driven_output_runs_from_the_page_and_its_analysis_says_so(
         "() => document.body.innerText.includes('output.f1_hz must be within (0.001, 1000]')"
     )
     assert server.api("GET", "/api/dynamic/runs")[0]["id"] == run["id"]
+
+
+def test_a_run_that_trips_says_why_on_the_page(page, server) -> None:
+    """A 9 Nm step from rest overshoots to the deflection limit near the stop: the run
+    trips, the motor goes off, and the page says which limit and the measured value; its
+    analysis (a step) has no identification and says why."""
+    page.goto("/dynamic.html")
+    page.wait_for_selector("#health:text('server: ok')")
+    page.select_option("#kind", "step")
+    page.fill("#amplitude", "9")
+    page.fill("#offset", "0")
+    page.fill("#duration", "0.5")
+    page.fill("#step-time", "0.02")
+    page.click("#run")
+    page.wait_for_selector(
+        "#run-status:text-matches('run \\\\d+ (done|stopped|tripped|failed)')", timeout=60_000
+    )
+    words = page.inner_text("#run-status")
+    assert " tripped: " in words and "tripped (deflection_limit)" in words, words
+    assert "near the stop" in words
+    run = server.api("GET", "/api/dynamic/runs")[0]
+    assert run["status"] == "tripped" and run["frames_stored"] < run["n_samples"]
+    assert server.api("GET", "/api/dynamic/status")["run"] is None
+    page.wait_for_selector("#analysis-status:text-matches('run \\\\d+ analysed')", timeout=120_000)
+    assert "No identification" in page.inner_text("#identification-summary")
+    notes = page.inner_text("#analysis-notes")
+    assert "the run ended tripped" in notes and "a step excites no band" in notes, notes
+    assert page.is_disabled("#save-plant")
