@@ -147,7 +147,7 @@ def test_a_run_that_trips_says_why_on_the_page(page, server) -> None:
     page.fill("#amplitude", "9")
     page.fill("#offset", "0")
     page.fill("#duration", "0.5")
-    page.fill("#step-time", "0.02")
+    page.fill("#step-time", "0.1")
     page.click("#run")
     page.wait_for_selector(
         "#run-status:text-matches('run \\\\d+ (done|stopped|tripped|failed)')", timeout=60_000
@@ -156,8 +156,9 @@ def test_a_run_that_trips_says_why_on_the_page(page, server) -> None:
     assert " tripped: " in words and "tripped (deflection_limit)" in words, words
     assert "near the stop" in words
     run = server.api("GET", "/api/dynamic/runs")[0]
-    assert run["status"] == "tripped" and run["frames_stored"] < run["n_samples"]
+    assert run["status"] == "tripped" and 64 < run["frames_stored"] < run["n_samples"], run
     assert server.api("GET", "/api/dynamic/status")["run"] is None
+    # 200 samples before the step: the run has enough frames to be analysed
     page.wait_for_selector("#analysis-status:text-matches('run \\\\d+ analysed')", timeout=120_000)
     assert "No identification" in page.inner_text("#identification-summary")
     notes = page.inner_text("#analysis-notes")
