@@ -50,6 +50,8 @@ def test_params_reject_bad_values_naming_the_field(value):
         ("gear_ratio", 1e-300),
         ("motor_inertia_kg_m2", 1e-200),
         ("hub_inertia_motor_side_kg_m2", 1e300),
+        ("motor_damping_nms_per_rad", -1e-9),
+        ("output_damping_nms_per_rad", 1e9),
     ],
 )
 def test_params_outside_their_physical_range_are_refused_with_the_range(name, value):
@@ -57,6 +59,19 @@ def test_params_outside_their_physical_range_are_refused_with_the_range(name, va
         ActuatorParams(**{name: value})
     assert info.value.field == name
     assert ".." in str(info.value)
+
+
+def test_an_undamped_plant_is_a_plant() -> None:
+    """Zero viscous damping is physical (the loop damps it): the LQR is stable, a step settles."""
+    from magsea.core.control import Controller
+    from magsea.core.plant import Plant
+    from magsea.core.simulate import parse_scenario, simulate
+
+    p = ActuatorParams(motor_damping_nms_per_rad=0.0, output_damping_nms_per_rad=0.0)
+    res = simulate(Plant.linear(30.0, p), Controller(kind="lqr", stiffness_nm_per_rad=30.0),
+                   parse_scenario("step:0:1"), warn=False)  # fmt: skip
+    assert res.metrics["settling_time_s"] is not None
+    assert abs(res.series["torque_nm"][-1] - 1.0) < 0.02
 
 
 def test_params_from_dict_rejects_unknown_keys():

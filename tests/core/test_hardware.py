@@ -203,7 +203,7 @@ def test_one_sided_contact_rebounds_with_the_restitution_asked_for(restitution):
 @pytest.mark.parametrize("dt_s", [1e-6, 1e-4, 5e-4])
 def test_the_loop_rebounds_from_the_stop_with_its_restitution(dt_s):
     """Drop test of the loop itself: the hub thrown at the stop with no current and
-    (almost) no damping leaves it at e times its impact speed, at any step size."""
+    no damping leaves it at e times its impact speed, at any step size."""
     import dataclasses
 
     from magsea.core.simulate.hardware_kernel import HARDWARE_SERIES, run_hardware_kernel
@@ -216,8 +216,8 @@ def test_the_loop_rebounds_from_the_stop_with_its_restitution(dt_s):
         spring_record,
     )
 
-    p = dataclasses.replace(HW.params, motor_damping_nms_per_rad=1e-15,
-                            output_damping_nms_per_rad=1e-15)  # fmt: skip
+    p = dataclasses.replace(HW.params, motor_damping_nms_per_rad=0.0,
+                            output_damping_nms_per_rad=0.0)  # fmt: skip
     n, travel, v0, duration = p.gear_ratio, 0.1, 2.0, 0.01
     for e in (1e-3, 0.1, 0.5, 0.9):
         stop = MechanicalStop(travel, restitution=e)

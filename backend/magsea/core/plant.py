@@ -42,8 +42,8 @@ __all__ = ["PARAM_RANGES", "ActuatorParams", "Plant", "electrical", "linear_plan
 # subnormal torque constant, say, makes the Riccati solution overflow).
 PARAM_RANGES: dict[str, tuple[float, float]] = {
     "torque_constant_nm_per_a": (1e-5, 1e2),
-    "motor_damping_nms_per_rad": (1e-12, 1e3),
-    "output_damping_nms_per_rad": (1e-12, 1e3),
+    "motor_damping_nms_per_rad": (0.0, 1e3),  # 0: undamped (the loop supplies it)
+    "output_damping_nms_per_rad": (0.0, 1e3),
     "motor_inertia_kg_m2": (1e-12, 1e2),
     "gear_ratio": (1e-5, 1e2),
     "winding_resistance_ohm": (1e-5, 1e4),
@@ -103,7 +103,7 @@ class ActuatorParams:
             except (TypeError, ValueError):
                 raise input_error(name, "be a number", value, cls=ControlError) from None
             low, high = PARAM_RANGES[name]
-            if name.startswith("hub_inertia"):
+            if low == 0.0:  # hub inertias and dampings may be zero
                 if not math.isfinite(number) or not 0.0 <= number <= high:
                     raise input_error(
                         name, f"be a finite number in 0..{high:g}", value, cls=ControlError

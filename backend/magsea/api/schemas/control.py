@@ -13,8 +13,8 @@ class ActuatorParamsIn(StrictModel):
     """Actuator parameters; defaults are Okken (2021), Table III."""
 
     torque_constant_nm_per_a: float = Field(default=5.25e-2, gt=0, le=100)
-    motor_damping_nms_per_rad: float = Field(default=1.5e-4, gt=0, le=100)
-    output_damping_nms_per_rad: float = Field(default=1.5e-4, gt=0, le=100)
+    motor_damping_nms_per_rad: float = Field(default=1.5e-4, ge=0, le=100)
+    output_damping_nms_per_rad: float = Field(default=1.5e-4, ge=0, le=100)
     motor_inertia_kg_m2: float = Field(default=4.45e-7, gt=0, le=100)
     gear_ratio: float = Field(default=16.0 / 225.0, gt=0, le=100)
     winding_resistance_ohm: float = Field(default=3.44, gt=0, le=1e4)
