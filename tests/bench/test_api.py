@@ -280,7 +280,10 @@ def test_capture_while_unplugged_fails_cleanly_and_keeps_the_points(
 
 
 def test_window_capture_in_streaming_mode(make_server: MakeServer) -> None:
-    srv = make_server(bench_options(mode="stream", rate_hz=200.0, spike_probability=0.0))
+    # no zero drift: its random walk grows with the wall time a loaded machine takes and
+    # would shift the mean this test compares with the model to 0.01 Nm
+    srv = make_server(bench_options(mode="stream", rate_hz=200.0, spike_probability=0.0,
+                                    drift_walk_counts_per_sqrt_s=0.0))  # fmt: skip
     c = srv.client()
     c.post("/api/bench/emulator/deflection", json={"deflection_deg": 7})
     sid = c.post(
