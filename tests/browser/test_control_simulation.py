@@ -27,7 +27,8 @@ def test_control_gains_fraction_fit_poles_and_steps(page, ui, console) -> None:
     assert ui.plot_points(page, "gains-plot") == [28, 28, 28]
     assert ui.plot_points(page, "poles-plot") == [28, 28]
     # Six step responses: two linear plants times three controllers.
-    page.wait_for_selector("#step-note:text('1 Nm step')")
+    # six simulations; in a fresh clone the simulator's first call compiles it (numba)
+    page.wait_for_selector("#step-note:text('1 Nm step')", timeout=60_000)
     assert len(ui.plot_points(page, "step-plot")) == 6
     final = page.evaluate(
         "document.getElementById('step-plot').data.map((t) => t.y[t.y.length - 1])"
