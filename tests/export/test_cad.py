@@ -226,3 +226,94 @@ def test_cli_names_an_unwritable_out_and_an_unprintable_wall(tmp_path, capsys):
     assert rc == 2
     err = capsys.readouterr().err
     assert "pocket_wall_m" in err and "min_wall_m (0.0004)" in err
+
+
+def _many_arms(n_arms: int, magnet_type: str = "box"):
+    """A valid design with many narrow arms on a larger radius (small free travel)."""
+    return get_preset(DEFAULT_PRESET).replace(
+        n_arms=n_arms, magnet_type=magnet_type, free_travel_rad=0.001, magnet_width_m=0.0005,
+        inner_radius_m=0.2, outer_radius_m=0.25,
+    )  # fmt: skip
+
+
+def test_a_build_takes_as_many_booleans_for_twelve_arms_as_for_four(cad, bd, monkeypatch):
+    # one boolean with every arm or pocket as a tool; one at a time the build grew as
+    # O(n^2) (64 arms: 125 s for the preview, against 11 s)
+    # (an arm's own wedge is a small boolean of its own: counted are those on a shape of
+    # more than 10 edges, a hub or a layer that grows with the arms)
+    calls: list[int] = []
+    real = bd.Shape._bool_op
+
+    def counted(self, args, tools, operation):
+        calls.append(sum(len(a.edges()) for a in args))
+        return real(self, args, tools, operation)
+
+    monkeypatch.setattr(bd.Shape, "_bool_op", counted)
+    counts = []
+    for n in (4, 12):
+        calls.clear()
+        cad.build_model(_many_arms(n))
+        counts.append(sum(edges > 10 for edges in calls))
+    assert counts[0] == counts[1], counts
+
+
+@pytest.mark.slow
+def test_the_contact_check_measures_one_period_of_many_arms(cad, bd, monkeypatch):
+    # the distance of whole hubs costs O(faces^2): 28 s for 24 arms, 395 s for 64
+    model = cad.build_model(_many_arms(8))
+    measured: list[int] = []
+    real = bd.Shape.distance_to
+
+    def recorded(self, other):
+        measured.append(len(self.faces()) + len(other.faces()))
+        return real(self, other)
+
+    monkeypatch.setattr(bd.Shape, "distance_to", recorded)
+    checks = cad.check_contact(model)
+    assert all(c.passed for c in checks), [c.detail for c in checks]
+    whole = len(model.solids["inner"].faces()) + len(model.solids["outer"].faces())
+    assert len(measured) == 3 and max(measured) < whole / 2, (measured, whole)
+    # the windows' distance is the whole hubs' at rest (here the arms' gap, R sin(alpha)
+    # of the outer arms' inner end, below the 0.3 mm clearances) and between
+    monkeypatch.setattr(bd.Shape, "distance_to", real)
+    inner, outer = cad._contact_windows(bd, model)
+    roi = check_fits(model.design, model.geometry)["outer_arm_inner"] * 1e3
+    for turn in (0.0, 0.5 * math.degrees(model.design.free_travel_rad)):
+        whole_mm = model.solids["inner"].rotate(bd.Axis.Z, turn).distance_to(model.solids["outer"])
+        window_mm = inner.rotate(bd.Axis.Z, turn).distance_to(outer)
+        assert window_mm == pytest.approx(whole_mm, abs=1e-9)
+        expected = roi * math.sin(model.design.free_travel_rad - math.radians(turn))
+        assert whole_mm == pytest.approx(expected, rel=1e-6) and expected < 0.3
+
+
+def test_the_magnet_check_finds_a_magnet_in_a_wall(proto, cad, bd):
+    model, _, _, _ = proto
+    moved = get_preset(DEFAULT_PRESET).replace(face_setback_m=0.001)
+    other = cad.CadModel(
+        design=model.design, geometry=model.geometry, bodies=model.bodies,
+        solids=model.solids, profiles=model.profiles, plates=model.plates,
+        magnets=[(p, cad._magnet_solid(bd, p)) for p in element_layout(moved).magnets],
+    )  # fmt: skip
+    check = cad.check_magnets_fit(other)
+    assert not check.passed and check.value > 1e-9  # m^3: every magnet 1 mm into its arm
+    assert cad.check_magnets_fit(model).passed
+
+
+def test_the_preview_meshes_every_face_of_a_large_element(cad):
+    # R2 = 2 m, 1 m thick: one end plate came back without triangles (a 500: 'NoneType'
+    # object has no attribute 'NbNodes')
+    design = get_preset(DEFAULT_PRESET).replace(
+        inner_radius_m=1.9, outer_radius_m=2.0, magnet_width_m=0.5, magnet_height_m=1.0,
+        rim_width_m=1.0, axial_margin_m=1.0,
+    )  # fmt: skip
+    model = cad.build_model(design)
+    preview = cad.preview_mesh(model, 2e-4)
+    for hub in preview["hubs"]:
+        v = np.array(hub["vertices_m"])
+        t = v[np.array(hub["faces"])]
+        area = 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum()
+        solid = model.solids[hub["hub"]]
+        assert_allclose(area, solid.area / 1e6, rtol=2e-3)  # m^2: every face is there
+        # absolute tolerance: every vertex on the 2.0 m or 3.0 m circles is within it
+        r = np.hypot(v[:, 0], v[:, 1])
+        assert r.max() == pytest.approx(3.0, abs=1e-9)

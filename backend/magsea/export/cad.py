@@ -21,7 +21,8 @@ The checks (:func:`run_checks`):
   between pocket and contact face is measured against ``face_setback_m - clearance``;
 - ``magnets``: the magnets, as solids in their poses, intersect no hub;
 - ``contact``: the inner hub turned by 0 and +-free travel: the hubs' common volume is
-  zero, their distance at rest the smallest clearance, and 0 at +-free travel.
+  zero, their distance at rest the smallest clearance, and 0 at +-free travel (from 5
+  arms on measured on one period of the arms, see :func:`_contact_windows`).
 """
 
 from __future__ import annotations
@@ -170,9 +171,7 @@ def _interface_sketch(bd: Any, kind: str, geo: HubGeometry) -> Any:
     n = geo.flange_hole_count
     holes = [bd.Pos(rb * math.cos(2 * math.pi * k / n), rb * math.sin(2 * math.pi * k / n))
              * bd.Circle(rh) for k in range(n)]  # fmt: skip
-    cut = holes[0]
-    for hole in holes[1:]:
-        cut = cut + hole
+    cut = holes[0] + holes[1:]
     if geo.pilot_diameter_m > 0:
         cut = cut + bd.Circle(0.5 * geo.pilot_diameter_m * MM)
     return cut
@@ -229,8 +228,10 @@ def build_model(design: ElementDesign, geometry: HubGeometry | None = None) -> C
             reach = ro
             layer = bd.Circle(ro) - bd.Circle(radii["rim_inner"] * MM)
             ring = bd.Circle(ro) - bd.Circle(radii["outer_arm_inner"] * MM)
-        for i in range(n):
-            layer = layer + (ring & _wedge(bd, i * sector + offsets[hub], 0.5 * beta, reach))
+        # one boolean with every arm (and below every pocket) as a tool: adding them one
+        # at a time costs a boolean against a growing shape each, O(n^2) in the arms
+        arms = [ring & _wedge(bd, i * sector + offsets[hub], 0.5 * beta, reach) for i in range(n)]
+        layer = layer + arms
         pockets = [_pocket_sketch(bd, pose, design, geo) for pose in layout.hub(hub)]  # type: ignore[arg-type]
         interface = _interface_sketch(bd, body.interface, geo)
         part = _prism(bd, bd.Circle(ro), *body.z_plate_m) + _prism(bd, layer, *body.z_layer_m)
@@ -240,18 +241,14 @@ def build_model(design: ElementDesign, geometry: HubGeometry | None = None) -> C
             if hub == "inner"
             else (body.z_layer_m[0], 0.5 * h + c)
         )
-        for pocket in pockets:
-            part = part - _prism(bd, pocket, *z_pocket)
+        part = part - [_prism(bd, pocket, *z_pocket) for pocket in pockets]
         z_all = (
             min(body.z_plate_m[0], body.z_layer_m[0]),
             max(body.z_plate_m[1], body.z_layer_m[1]),
         )
         part = part - _prism(bd, interface, *z_all)
         solids[hub] = part
-        profile = layer
-        for pocket in pockets:
-            profile = profile - pocket
-        profiles[hub] = profile - interface
+        profiles[hub] = layer - [*pockets, interface]
         plates[hub] = bd.Circle(ro) - interface
         for pose in layout.hub(hub):  # type: ignore[arg-type]
             magnets.append((pose, _magnet_solid(bd, pose)))
@@ -442,18 +439,76 @@ def check_volumes(model: CadModel) -> list[CadCheck]:
     return checks
 
 
+def _common_volume(shape: Any, tools: list[Any]) -> float:
+    """Volume of ``shape`` inside any of ``tools`` (which do not overlap), mm^3, by one
+    OpenCascade boolean with the tools as one group (build123d's ``&`` intersects the
+    tools with each other, and a compound one member at a time)."""
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Common
+    from OCP.BRepGProp import BRepGProp
+    from OCP.collections import List_TopoDS_Shape
+    from OCP.GProp import GProp_GProps
+
+    args, group = List_TopoDS_Shape(), List_TopoDS_Shape()
+    args.Append(shape.wrapped)
+    for tool in tools:
+        group.Append(tool.wrapped)
+    op = BRepAlgoAPI_Common()
+    op.SetArguments(args)
+    op.SetTools(group)
+    op.Build()
+    if not op.IsDone():
+        raise RuntimeError("OpenCascade could not intersect the magnets with a hub")
+    props = GProp_GProps()
+    BRepGProp.VolumeProperties_s(op.Shape(), props)
+    return float(props.Mass())
+
+
 def check_magnets_fit(model: CadModel) -> CadCheck:
-    """The magnets in their poses overlap neither hub (volume of the overlaps)."""
+    """The magnets in their poses overlap neither hub (volume of the overlaps).
+
+    One boolean per hub with every magnet as a tool (the magnets do not overlap each
+    other, so the common volume is the sum of the magnets' overlaps): a boolean per magnet
+    and hub took 19 s for 96 magnets against 0.2 s.
+    """
     worst = 0.0
-    for _, magnet in model.magnets:
-        for hub in ("inner", "outer"):
-            common = magnet & model.solids[hub]
-            worst = max(worst, float(common.volume) if common is not None else 0.0)
+    magnets = [magnet for _, magnet in model.magnets]
+    for hub in ("inner", "outer"):
+        worst = max(worst, _common_volume(model.solids[hub], magnets))
     worst_m3 = worst / MM**3
     limit = CONTACT_TOL_M**3 * 1e3
     return CadCheck("magnets in pockets", worst_m3 <= limit, worst_m3, limit,
-                    f"largest magnet-hub overlap {worst:.3g} mm^3 over {len(model.magnets)} "
-                    "magnets")  # fmt: skip
+                    f"magnet-hub overlap {worst:.3g} mm^3 (the larger hub's, all "
+                    f"{len(model.magnets)} magnets together)")  # fmt: skip
+
+
+#: From this many arms on, the contact check measures the hubs' distance on one period.
+CONTACT_WINDOW_ARMS = 5
+
+
+def _contact_windows(bd: Any, model: CadModel) -> tuple[Any, Any] | None:
+    """One period of the inner hub (its arm 0, +-pi/N) and the outer hub within +-2 pi/N,
+    for the distance of the contact check; None below :data:`CONTACT_WINDOW_ARMS` arms.
+
+    The distance of whole hubs costs O(faces^2) (BRepExtrema): 11 s at rest for 24 arms,
+    about 130 s for 64. Every clearance (radial, axial, between the arms) repeats with
+    the arms, at radii away from the shaft interfaces, so one period of the inner hub
+    against its neighbourhood of the outer hub (+-(pi/N + alpha) is needed) holds a
+    nearest pair; both windows are parts of the solids, so their distance is never
+    below the hubs'. The common volume is still taken of the whole hubs.
+    """
+    n = model.design.n_arms
+    if n < CONTACT_WINDOW_ARMS:
+        return None
+    box = model.solids["inner"].bounding_box().add(model.solids["outer"].bounding_box())
+    radius = max(abs(box.min.X), abs(box.max.X), abs(box.min.Y), abs(box.max.Y)) * 2.0
+    z0, height = box.min.Z - 1.0, box.max.Z - box.min.Z + 2.0
+
+    def window(solid: Any, half_rad: float) -> Any:
+        wedge = bd.Pos(0, 0, z0) * bd.extrude(_wedge(bd, 0.0, half_rad, radius), height)
+        return solid & wedge
+
+    inner = window(model.solids["inner"], math.pi / n)
+    return inner, window(model.solids["outer"], 2 * math.pi / n)
 
 
 def check_contact(model: CadModel) -> list[CadCheck]:
@@ -464,12 +519,17 @@ def check_contact(model: CadModel) -> list[CadCheck]:
     roi = check_fits(d, geo)["outer_arm_inner"]
     rest_gap = min(geo.running_clearance_m, geo.axial_clearance_m, roi * math.sin(alpha))
     checks = []
+    windows = _contact_windows(bd, model)
     for delta in (0.0, alpha, -alpha):
-        inner = model.solids["inner"].rotate(bd.Axis.Z, math.degrees(delta))
+        turn = math.degrees(delta)
+        inner = model.solids["inner"].rotate(bd.Axis.Z, turn)
         outer = model.solids["outer"]
         common = inner & outer
         overlap = (float(common.volume) if common is not None else 0.0) / MM**3
-        distance = float(inner.distance_to(outer)) / MM
+        if windows is None:
+            distance = float(inner.distance_to(outer)) / MM
+        else:
+            distance = float(windows[0].rotate(bd.Axis.Z, turn).distance_to(windows[1])) / MM
         expected = rest_gap if delta == 0.0 else 0.0
         err = abs(distance - expected)
         ok = overlap <= CONTACT_TOL_M**3 * 1e3 and err <= CONTACT_TOL_M
@@ -677,6 +737,55 @@ def part_figures(model: CadModel) -> dict[str, dict[str, float]]:
     return parts
 
 
+#: Coarser tolerances tried, as multiples, on a face that did not mesh at the one asked.
+_MESH_RETRIES = (2.0, 4.0, 16.0, 64.0)
+
+
+def _tessellate(shape: Any, tolerance_m: float) -> tuple[list[tuple[float, float, float]],
+                                                       list[list[int]]]:  # fmt: skip
+    """Triangles of every face of a shape within ``tolerance_m`` of it (absolute), mm.
+
+    build123d's ``tessellate`` meshes with a tolerance relative to each edge, in parallel,
+    and fails on a face left without triangles (a 4 m end plate with its pockets did);
+    here a face is meshed again, alone, at a coarser tolerance, and a face that meshes at
+    none is an error naming ``tolerance_m``.
+    """
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepMesh import BRepMesh_IncrementalMesh
+    from OCP.TopAbs import TopAbs_Orientation
+    from OCP.TopLoc import TopLoc_Location
+
+    from magsea.errors import input_error
+
+    tol_mm = tolerance_m * MM
+    BRepMesh_IncrementalMesh(shape.wrapped, tol_mm, False, 0.3, False)
+    vertices: list[tuple[float, float, float]] = []
+    triangles: list[list[int]] = []
+    for face in shape.faces():
+        loc = TopLoc_Location()
+        poly = BRep_Tool.Triangulation_s(face.wrapped, loc)
+        for factor in _MESH_RETRIES:
+            if poly is not None:
+                break
+            BRepMesh_IncrementalMesh(face.wrapped, tol_mm * factor, False, 0.5, False)
+            poly = BRep_Tool.Triangulation_s(face.wrapped, loc)
+        if poly is None:
+            raise input_error(
+                "tolerance_m", "mesh every face of the hubs for the preview (the CAD files do "
+                "not need it)", tolerance_m, allowed="[2e-05, 0.002]",
+            )  # fmt: skip
+        trsf = loc.Transformation()
+        offset = len(vertices)
+        for i in range(1, poly.NbNodes() + 1):
+            p = poly.Node(i).Transformed(trsf)
+            vertices.append((p.X(), p.Y(), p.Z()))
+        reverse = face.wrapped.Orientation() == TopAbs_Orientation.TopAbs_REVERSED
+        for t in poly.Triangles():
+            a, b, c = (t.Value(k) + offset - 1 for k in (1, 2, 3))
+            triangles.append([a, c, b] if reverse else [a, b, c])
+    return vertices, triangles
+
+
 def preview_mesh(model: CadModel, tolerance_m: float = 2e-4) -> dict[str, Any]:
     """Triangle meshes of both hubs and every magnet, for a 3-D view (m).
 
@@ -688,9 +797,9 @@ def preview_mesh(model: CadModel, tolerance_m: float = 2e-4) -> dict[str, Any]:
     """
 
     def mesh(shape: Any) -> dict[str, Any]:
-        vertices, triangles = shape.tessellate(tolerance_m * MM, 0.3)
-        v = np.round(np.array([tuple(p) for p in vertices]) / MM, 9)
-        return {"vertices_m": v.tolist(), "faces": [list(t) for t in triangles]}
+        vertices, triangles = _tessellate(shape, tolerance_m)
+        v = np.round(np.array(vertices) / MM, 9)
+        return {"vertices_m": v.tolist(), "faces": triangles}
 
     hubs = []
     for role in ROLES:
