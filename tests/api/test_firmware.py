@@ -58,7 +58,23 @@ def test_firmware_errors_name_the_field(client: TestClient, check_error: Callabl
 
 
 def test_a_stiffness_out_of_range_is_422(client: TestClient) -> None:
-    r = client.post("/api/control/firmware", json={"controller": "lqr:1e308"})  # was a 500
+    # named as sent, controller (the request has no stiffness_nm_per_rad), with the range
+    for text in ("lqr:1e308", "lqr:-5", "lqr:0", "lqr:abc", "lqr:nan", "lqr:"):  # 1e308: a 500
+        r = client.post("/api/control/firmware", json={"controller": text, "format": "json"})
+        assert r.status_code == 422, r.text
+        error = r.json()["error"]
+        assert error["field"] == "controller" and error["details"]["value"] == text
+        assert "0.001..1e6 Nm/rad" in error["message"] and repr(text) in error["message"]
+    r = client.post("/api/control/firmware", json={"controller": "scheduled:foo"})
+    assert r.status_code == 422 and r.json()["error"]["field"] == "controller"  # schedule_method
+    assert "scheduled[:fraction|table|exact]" in r.json()["error"]["message"]
+
+
+def test_a_schedule_range_upside_down_names_its_bound(client: TestClient) -> None:
+    # was 'stiffness_grid_nm_per_rad must be finite and strictly increasing', [100, 98, ...]
+    body = {"k_min_nm_per_rad": 100, "k_max_nm_per_rad": 10, "format": "json"}
+    r = client.post("/api/control/firmware", json=body)
     assert r.status_code == 422, r.text
-    assert r.json()["error"]["field"] == "stiffness_nm_per_rad"
-    assert "1e-3..1e6" in r.json()["error"]["message"]
+    error = r.json()["error"]
+    assert error["field"] == "k_max_nm_per_rad" and error["details"]["value"] == 10
+    assert "larger than k_min_nm_per_rad (100)" in error["message"]

@@ -167,7 +167,8 @@ def test_cli_refuses_bad_stiffness_and_out_by_name(
     for k in ("1e308", "2e6", "1e-4"):
         assert main(["export-controller", "--controller", f"lqr:{k}", "--out", str(out)]) == 2
         err = capsys.readouterr().err
-        assert "stiffness_nm_per_rad" in err and "1e-3..1e6" in err and "Traceback" not in err
+        assert f"'lqr:{k}'" in err and "0.001..1e6 Nm/rad" in err and "Traceback" not in err
+        assert err.startswith("magsea: error: Input controller") and err.count("\n") == 1
     (tmp_path / "a_file").write_text("x")
     assert main(["export-controller", "--out", str(tmp_path / "a_file")]) == 2
     err = capsys.readouterr().err

@@ -974,6 +974,14 @@ class Controller:
                     allowed="[0.001, 1e6]", cls=ControlError,
                 )  # fmt: skip
             object.__setattr__(self, "stiffness_nm_per_rad", k)
+        if self.kind == "scheduled":  # the schedule's range, before a grid is made of it
+            k_min = check_stiffness(self.k_min_nm_per_rad, "k_min_nm_per_rad")
+            k_max = check_stiffness(self.k_max_nm_per_rad, "k_max_nm_per_rad")
+            if k_max <= k_min:
+                raise input_error(
+                    "k_max_nm_per_rad", f"be larger than k_min_nm_per_rad ({k_min:g})", k_max,
+                    allowed=f"({k_min:g}, inf)", cls=ControlError,
+                )  # fmt: skip
         if self.schedule_method not in SCHEDULE_METHODS:
             raise input_error(
                 "schedule_method",
@@ -1123,14 +1131,25 @@ def parse_controller(text: str, **options: Any) -> Controller:
     spec = str(text).strip().lower()
     head, _, tail = spec.partition(":")
     if head == "lqr":
+        lo, hi = LQR_STIFFNESS_RANGE
         try:
             k = float(tail)
         except ValueError:
+            k = math.nan
+        if not lo <= k <= hi:  # named as given: there is no stiffness field beside it
+            span = f"{lo:g}..{hi:g}".replace("e+0", "e")
             raise input_error(
-                "controller", "be lqr:K with K in Nm/rad, or scheduled", text, cls=ControlError
-            ) from None
+                "controller", f"be lqr:K with K in {span} Nm/rad, or scheduled", text,
+                allowed=f"lqr:K with K in [{span.replace('..', ', ')}], or "
+                "scheduled[:fraction|table|exact]", cls=ControlError,
+            )  # fmt: skip
         return Controller(kind="lqr", stiffness_nm_per_rad=k, **options)
     if head in ("scheduled", "gs", "gain-scheduled"):
+        if tail and tail not in SCHEDULE_METHODS:
+            raise input_error(
+                "controller", f"be scheduled[:{'|'.join(SCHEDULE_METHODS)}] or lqr:K", text,
+                cls=ControlError,
+            )  # fmt: skip
         if tail:
             options["schedule_method"] = tail
         return Controller(kind="scheduled", **options)
