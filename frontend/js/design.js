@@ -663,31 +663,39 @@ function updateExportButtons() {
 
 // ---- datasheet and bill of materials ---------------------------------------------------
 
-// Where the sheets of the design shown come from: the stored design, or the preset as
-// it is; an edited design has no sheet until it is saved (the sheet documents what is stored).
+// Where the sheets of the design shown come from: the stored design, the preset as it is,
+// or (edited and not saved) the design as on the page, sent to /api/designs/draft: that
+// sheet says it is an edit and what it started from.
 function sheetBase() {
-  if (state.dirty) return null;
-  if (state.designId !== null) return `/api/designs/${state.designId}`;
-  if (state.preset) return `/api/element/presets/${encodeURIComponent(state.preset)}`;
-  return null;
+  if (!state.dirty && state.designId !== null) return { path: `/api/designs/${state.designId}` };
+  if (!state.dirty && state.preset) return { path: `/api/element/presets/${encodeURIComponent(state.preset)}` };
+  const based =
+    state.designId !== null ? `stored design #${state.designId}` : state.preset ? `preset ${state.preset}` : null;
+  const body = { ...designSource(), name: nameInput.value.trim() || "edited design" };
+  if (based) body.based_on = based;
+  if (reqSetSelect.value) body.requirement_set_id = Number(reqSetSelect.value);
+  return { path: "/api/designs/draft", body };
 }
 
 const SHEET_BUTTONS = ["datasheet", "datasheet-pdf", "bom-csv"];
-const SAVE_FIRST = "Save the design first: a sheet documents a stored design or a preset as it is.";
+const EDITED = "Edited, not saved: the sheets are of the design as shown, and say so.";
+let sheetsEdited = false;
 // Whether the server prints PDFs (headless Chromium), from /api/meta; null until known.
 let pdfMissing = null;
 
 function updateSheetButtons() {
-  const base = sheetBase();
-  for (const id of SHEET_BUTTONS) document.getElementById(id).disabled = base === null;
+  const edited = state.dirty || (state.designId === null && !state.preset);
+  for (const id of SHEET_BUTTONS) document.getElementById(id).disabled = false;
   const pdf = document.getElementById("datasheet-pdf");
   if (pdfMissing) {
     pdf.disabled = true;
     pdf.title = pdfMissing;
   }
   const status = document.getElementById("sheet-status");
-  if (base === null) status.textContent = SAVE_FIRST;
-  else if (status.textContent === SAVE_FIRST) status.textContent = "";
+  // said when the page turns to an edit (a download's own message stays until then)
+  if (edited && !sheetsEdited) status.textContent = EDITED;
+  else if (!edited && status.textContent === EDITED) status.textContent = "";
+  sheetsEdited = edited;
 }
 
 meta().then((info) => {
@@ -704,13 +712,13 @@ meta().then((info) => {
   }
 });
 
-async function sheetDownload(button, path, fallback, what) {
+async function sheetDownload(button, path, fallback, what, body) {
   const status = document.getElementById("sheet-status");
   for (const id of SHEET_BUTTONS) document.getElementById(id).disabled = true;
   button.setAttribute("aria-busy", "true");
   status.textContent = `${what}: computing (the datasheet simulates a step and a sweep, a few seconds) ...`;
   try {
-    await download(path, fallback);
+    await download(path, fallback, body);
     status.textContent = `${what} downloaded.`;
   } catch (err) {
     status.textContent = "";
@@ -729,10 +737,9 @@ for (const [id, file, what] of [
   const button = document.getElementById(id);
   button.addEventListener("click", () => {
     const base = sheetBase();
-    if (base === null) return;
     const assumptions = document.getElementById("sheet-assumptions").value;
     const query = file.startsWith("datasheet") ? `?assumptions=${assumptions}` : "";
-    sheetDownload(button, `${base}/${file}${query}`, file, what);
+    sheetDownload(button, `${base.path}/${file}${query}`, file, what, base.body);
   });
 }
 

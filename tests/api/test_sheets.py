@@ -102,3 +102,34 @@ def test_a_stored_3d_check_of_the_same_design_is_on_its_sheet(
     assert "3-D model (every magnet)" in text and "4 face points" in text
     ratio = client.get(accepted["url"]).json()["result"]["ratio_3d_to_slice"][0]
     assert f'<td class="num">{ratio:.4g}</td>' in text
+
+
+@pytest.mark.slow
+def test_the_sheets_of_an_edited_unsaved_design_are_of_the_edit(
+    client: TestClient, check_error: Callable
+) -> None:
+    # the Design page had no sheet for an edit until it was saved
+    edits = {"outer_radius_m": 0.061, "n_arms": 4, "magnet_width_m": 0.007}
+    body = {"preset": PHYSICS, "design": edits, "name": "R2 61 mm", "based_on": f"preset {PHYSICS}"}
+    design = get_preset(PHYSICS).replace(outer_radius_m=0.061, n_arms=4, magnet_width_m=0.007)
+    csv = client.post("/api/designs/draft/bom.csv", json=body)
+    assert csv.status_code == 200, csv.text
+    assert 'filename="edited-design-bom.csv"' in csv.headers["content-disposition"]
+    rows = csv_rows(csv.text, comments=True)
+    assert rows[1][1][3] == str(design.magnet_count) == "16"
+    assert "31 x 12" in rows[1][1][2]  # b = R2 - R1 = 31 mm
+    res = client.post("/api/designs/draft/datasheet.html?assumptions=thesis", json=body)
+    assert res.status_code == 200, res.text
+    assert "edited-design-datasheet-thesis.html" in res.headers["content-disposition"]
+    text = res.text
+    assert "<h1>R2 61 mm</h1>" in text
+    assert f"source: edited design, not saved (based on preset {PHYSICS})" in text
+    assert "4 arms per hub" in text and "R2 = 61 mm" in text
+    json_part = text.split('<pre id="design-json">')[1].split("</pre>")[0]
+    assert "&quot;outer_radius_m&quot;: 0.061" in json_part
+    # an edit that does not close is refused by name, as on the page
+    bad = {"preset": PHYSICS, "design": {"inner_radius_m": 0.07}}
+    r = client.post("/api/designs/draft/datasheet.html", json=bad)
+    check_error(r, 422, field="design.outer_radius_m")
+    check_error(client.post("/api/designs/draft/bom.csv", json={"preset": "nope"}), 404)
+    check_error(client.post("/api/designs/draft/bom.csv", json={**body, "name": ""}), 422)

@@ -87,7 +87,25 @@ def test_design_page_downloads_the_bom_and_the_datasheet(page, server) -> None:
     text = Path(info.value.path()).read_text(encoding="utf-8")
     assert "<td>assumptions</td><td>set</td><td>thesis</td>" in text
     page.wait_for_selector("#sheet-status:text('Datasheet downloaded')")
-    # an edit leaves nothing stored to document: the buttons wait for a save
+    # an edit, not saved: the sheets are of the design as shown (they waited for a save)
     page.fill("input[name=outer_radius]", "61")
-    assert page.locator("#datasheet").is_disabled() and page.locator("#bom-csv").is_disabled()
-    assert "Save the design first" in page.locator("#sheet-status").inner_text()
+    page.wait_for_selector("#sheet-status:text('Edited, not saved')")
+    with page.expect_download() as info:
+        page.click("#bom-csv")
+    assert info.value.suggested_filename == "edited-design-bom.csv"
+    rows = csv_rows(Path(info.value.path()).read_text(encoding="utf-8"), comments=True)
+    assert "12 x 31 x 12 mm" in rows[1][1][2]  # b = R2 - R1 = 61 - 30 mm
+    with page.expect_download(timeout=60_000) as info:
+        page.click("#datasheet")
+    assert info.value.suggested_filename == "edited-design-datasheet-thesis.html"
+    path = Path(info.value.path()).with_suffix(".html")
+    path.write_bytes(Path(info.value.path()).read_bytes())
+    text = path.read_text(encoding="utf-8")
+    assert f"source: edited design, not saved (based on preset {PHYSICS})" in text
+    assert "R2 = 61 mm" in text
+    context, sheet, problems = _open_offline(page.context.browser, path)
+    try:
+        assert problems == [] and len(sheet.evaluate(_DRAWN)) == 6
+        assert all(f["paths"] >= 2 for f in sheet.evaluate(_DRAWN))
+    finally:
+        context.close()

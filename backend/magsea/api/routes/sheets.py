@@ -9,11 +9,13 @@ from fastapi import APIRouter, Path, Query, Response
 from magsea.api.deps import ContextDep
 from magsea.api.responses import attachment
 from magsea.api.schemas.common import Id, errors
+from magsea.api.schemas.designs import DraftSheetIn
 from magsea.api.services.sheets import (
     SheetSource,
     bom_of,
     datasheet_html,
     datasheet_pdf,
+    draft_source,
     preset_source,
     stored_source,
 )
@@ -82,6 +84,38 @@ def design_datasheet_pdf(
 ) -> Response:
     """The datasheet printed by headless Chromium (503 when Chromium is not installed)."""
     return _pdf(_stored(context, design_id), assumptions)
+
+
+@router.post("/designs/draft/bom.csv", summary="Bill of materials of an edited, unsaved design",
+             response_class=Response, responses=_CSV | errors(404, 422))  # fmt: skip
+def draft_bom_csv(body: DraftSheetIn, context: ContextDep) -> Response:
+    """The bill of materials of the design as sent (a preset or stored curve and edits)."""
+    return _csv(_draft(context, body))
+
+
+@router.post("/designs/draft/datasheet.html", summary="Datasheet of an edited, unsaved design",
+             response_class=Response, responses=_HTML | errors(404, 422))  # fmt: skip
+def draft_datasheet_html(
+    body: DraftSheetIn, context: ContextDep,
+    assumptions: Literal["hardware", "thesis"] = Assumptions,
+) -> Response:  # fmt: skip
+    """The datasheet of the design as sent; it says it is edited and not saved."""
+    return _html(_draft(context, body), assumptions)
+
+
+@router.post("/designs/draft/datasheet.pdf", summary="Datasheet of an edited design (PDF)",
+             response_class=Response, responses=_PDF | errors(404, 422, 503))  # fmt: skip
+def draft_datasheet_pdf(
+    body: DraftSheetIn, context: ContextDep,
+    assumptions: Literal["hardware", "thesis"] = Assumptions,
+) -> Response:  # fmt: skip
+    """The datasheet of the design as sent, printed by headless Chromium."""
+    return _pdf(_draft(context, body), assumptions)
+
+
+def _draft(context: Any, body: DraftSheetIn) -> SheetSource:
+    with session_scope(context.session_factory) as db:
+        return draft_source(db, body)
 
 
 def _stored(context: Any, design_id: int) -> SheetSource:

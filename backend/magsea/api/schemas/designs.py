@@ -116,3 +116,25 @@ def requirement_set_out(record: Any) -> RequirementSetOut:
         created_at=record.created_at,
         updated_at=record.updated_at,
     )
+
+
+class DraftSheetIn(DesignSource):
+    """A design as edited and not saved, for its datasheet or bill of materials."""
+
+    name: str = Field(default="edited design", min_length=1, max_length=200)
+    based_on: str | None = Field(
+        default=None, max_length=200,
+        description="What the edit started from, in words (e.g. 'stored design #3'); the "
+        "sheet states it beside 'edited, not saved'.",
+    )  # fmt: skip
+    requirement_set_id: int | None = Field(
+        default=None, ge=1, le=MAX_ID, description="Requirement set (default Table 2.2)."
+    )
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {"preset": "okken2021-prototype-physics", "design": {"outer_radius_m": 0.061}}
+            ]
+        }
+    )

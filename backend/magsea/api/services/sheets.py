@@ -18,6 +18,8 @@ from typing import Any
 
 from sqlalchemy.orm import Session
 
+from magsea.api.schemas.designs import DraftSheetIn
+from magsea.api.services.designs import build_design, requirement_set
 from magsea.api.services.verify import VERIFY_KIND
 from magsea.core.element import ElementDesign
 from magsea.core.encoding import plain
@@ -87,6 +89,19 @@ def preset_source(db: Session | None, preset: str) -> SheetSource:
         design=design, name=preset, stem=preset, preset=preset, source=f"preset {preset}",
         requirements=THESIS_TABLE_2_2,
         verification=None if db is None else stored_verification(db, design),
+    )  # fmt: skip
+
+
+def draft_source(db: Session, body: DraftSheetIn) -> SheetSource:
+    """A design as edited on the Design page and not saved: the sheet says so, with what
+    the edit started from; its Inputs section lists the parameters as edited."""
+    design = build_design(db if body.magnet_id is not None else None, body)
+    reqs = requirement_set(db, body.requirement_set_id, None)
+    based = body.based_on or (f"preset {body.preset}" if body.preset else "inline fields")
+    return SheetSource(
+        design=design, name=body.name, stem="edited-design", preset=None,
+        source=f"edited design, not saved (based on {based}); parameters as listed under "
+        "Inputs", requirements=reqs, verification=stored_verification(db, design),
     )  # fmt: skip
 
 
