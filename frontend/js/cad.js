@@ -56,6 +56,16 @@ function partsText(parts) {
   );
 }
 
+// An edit makes a drawn preview out of date: said, and the figure dimmed, until it is
+// built again (a build takes seconds, so it is not redone on every keystroke).
+export function markCadStale() {
+  const plot = document.getElementById("cad-plot");
+  const status = document.getElementById("cad-status");
+  if (!plot || !status || !plot.dataset.traces) return;
+  plot.classList.add("stale");
+  status.textContent = "out of date: the design changed; press Show 3-D preview again";
+}
+
 // Wire the card: ``source()`` returns the DesignSource the page evaluates.
 export async function setupCad(source) {
   const previewButton = document.getElementById("cad-preview");
@@ -95,6 +105,7 @@ export async function setupCad(source) {
       };
       await Plotly.react(plot, traces, layout, { responsive: true, displaylogo: false });
       plot.dataset.traces = String(traces.length);
+      plot.classList.remove("stale");
       summary.textContent = partsText(body.parts);
       status.textContent = `${body.hubs.length} hubs, ${body.magnets.length} magnets at rest`;
     } catch (err) {

@@ -4,7 +4,7 @@
 import "./layout.js";
 import { ApiError, api, clearErrors, debounce, download, showError } from "./api.js";
 import { baseLayout, COLORS, draw, line, placeholder, points, toDeg } from "./plots.js";
-import { setupCad } from "./cad.js";
+import { markCadStale, setupCad } from "./cad.js";
 import { designOptions, inlineCurve } from "./designs.js";
 import { waitForJob } from "./jobs.js";
 import { gradeOptions, meta } from "./meta.js";
@@ -327,6 +327,7 @@ const scheduleCurve = debounce(refreshCurve, 250);
 
 function onEdit() {
   state.verify = null;
+  markCadStale();
   document.getElementById("verify-status").textContent = "";
   updateHelpers();
   scheduleCurve();

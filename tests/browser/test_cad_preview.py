@@ -47,3 +47,36 @@ def test_preview_shows_both_hubs_and_the_magnets_and_downloads_the_zip(page, ui,
         assert "hub_output.stl" in zf.namelist()
         assert json.loads(zf.read("checks.json"))["passed"] is True
     page.wait_for_selector("#cad-status:text('downloaded magsea-cad.zip')")
+
+
+def test_preview_of_an_edited_design_says_when_it_is_out_of_date_or_refused(page, console) -> None:
+    require_optional("build123d", "MAGSEA_REQUIRE_CAD", module="build123d")
+    console.allow(r"status of 422")
+    page.goto("/design.html")
+    page.wait_for_selector("#curve-status:text('401 points')")
+    page.click("#cad-preview")
+    page.wait_for_selector("#cad-status:text('2 hubs, 12 magnets at rest')", timeout=90_000)
+    # an edit: the drawn preview is said to be out of date (it went on showing 3 arms)
+    page.select_option("select[name=magnet_type]", "arc")
+    page.fill("input[name=n_arms]", "4")
+    page.wait_for_selector("#cad-status:text('out of date')")
+    assert "stale" in page.locator("#cad-plot").get_attribute("class")
+    page.wait_for_selector("#curve-status:text('401 points')")
+    page.click("#cad-preview")
+    page.wait_for_selector("#cad-status:text('2 hubs, 8 magnets at rest')", timeout=90_000)
+    assert "stale" not in page.locator("#cad-plot").get_attribute("class")
+    traces = page.evaluate(
+        "() => document.getElementById('cad-plot').data.map(t => [t.name, t.i.length])"
+    )
+    assert [name for name, _ in traces][2:] == ["magnets, N counter-clockwise",
+                                                "magnets, N clockwise"]  # fmt: skip
+    assert traces[2][1] > 12 * 4  # arcs: more triangles than 4 boxes
+    assert "8 magnets" in page.inner_text("#cad-parts")
+    # a design that does not close: refused by name at its field, the status says so
+    page.fill("input[name=inner_radius]", "70")
+    page.click("#cad-preview")
+    page.wait_for_selector("#cad-status:text('not built: see the message')", timeout=30_000)
+    error = page.locator('[data-field="outer_radius_m"] ~ .field-error')
+    error.wait_for()
+    text = error.inner_text()  # in the page's labels and units
+    assert "Outer radius R2" in text and "(70 mm)" in text and "received 60 mm" in text
