@@ -49,6 +49,25 @@ function gainsTable(low, high) {
         el("td", { text: `${poles}${r.stable ? "" : " (unstable)"}` }),
       ),
     );
+    // hardware: the discrete LQR the simulator runs and "Export for firmware" writes
+    // (at 10 kHz with a sample of delay N1 is about 6 % below the continuous one)
+    const d = r.discrete && r.discrete.dlqr;
+    if (!d) continue;
+    tbody.append(
+      el(
+        "tr",
+        { dataset: { kDiscrete: d.stiffness_nm_per_rad } },
+        el("td", {
+          text:
+            `${fmt(d.stiffness_nm_per_rad)}, discrete (${fmt(d.sample_rate_hz)} Hz, ` +
+            `${d.delay_samples} sample delay: simulated and exported)`,
+        }),
+        el("td", { class: "num", text: fmt(d.n1, 6) }),
+        el("td", { class: "num", text: fmt(d.n2, 5) }),
+        el("td", { class: "num", text: fmt(d.n_ff, 6) }),
+        el("td", { text: `largest |z| ${fmt(d.max_pole_magnitude, 4)}${d.stable ? "" : " (unstable)"}` }),
+      ),
+    );
   }
 }
 
