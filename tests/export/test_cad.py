@@ -5,6 +5,7 @@ One model per design is built for the module (CAD booleans take a second or two)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 
@@ -317,3 +318,22 @@ def test_the_preview_meshes_every_face_of_a_large_element(cad):
         # absolute tolerance: every vertex on the 2.0 m or 3.0 m circles is within it
         r = np.hypot(v[:, 0], v[:, 1])
         assert r.max() == pytest.approx(3.0, abs=1e-9)
+
+
+def test_an_interface_too_large_names_the_input_that_takes_it_out_and_its_largest_value():
+    # a 0.4 m key depth was blamed on the 8 mm bore, with no number to go by
+    design = get_preset(DEFAULT_PRESET)
+    limit = check_fits(design, HubGeometry())["core"] - HubGeometry().pocket_wall_m
+    for geometry, field, top in (
+        (HubGeometry(key_depth_m=0.4), "key_depth_m", math.sqrt(limit**2 - 0.0015**2) - 0.004),
+        (HubGeometry(bore_diameter_m=0.2), "bore_diameter_m",
+         2 * (math.sqrt(limit**2 - 0.0015**2) - 0.0014)),
+        (HubGeometry(motor_interface="flange", flange_circle_radius_m=0.3),
+         "flange_circle_radius_m", limit - 0.00225),
+    ):  # fmt: skip
+        with pytest.raises(InputError) as exc:
+            check_fits(design, geometry)
+        assert exc.value.field == field, str(exc.value)
+        assert f"be at most {top:.6g} m" in str(exc.value)
+        # the bound is the largest that fits: just inside passes, just outside does not
+        check_fits(design, dataclasses.replace(geometry, **{field: top * (1 - 1e-9)}))

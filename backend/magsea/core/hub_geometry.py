@@ -356,17 +356,39 @@ def check_fits(design: Any, geometry: HubGeometry) -> dict[str, float]:
         raise input_error("pocket_clearance_m", f"be at most axial_clearance_m ({limit:g})",
                           geometry.pocket_clearance_m)  # fmt: skip
     for kind, name in ((geometry.motor_interface, "motor"), (geometry.output_interface, "output")):
-        reach = interface_radius_m(kind, geometry)
-        if reach > radii["core"] - wall:
-            field = "bore_diameter_m" if kind == "bore_key" else "flange_circle_radius_m"
-            value = (
-                geometry.bore_diameter_m if kind == "bore_key" else geometry.flange_circle_radius_m
-            )
-            raise input_error(
-                field, f"keep the {name} hub's {kind} interface (out to {reach:.6g} m) inside "
-                f"the core less pocket_wall_m ({radii['core'] - wall:.6g} m)", value,
-            )  # fmt: skip
+        _check_interface(kind, name, geometry, radii["core"] - wall)
     return radii
+
+
+def _check_interface(kind: str, name: str, geometry: HubGeometry, limit: float) -> None:
+    """Refuse an interface reaching beyond ``limit`` (the core less a wall), naming the
+    input that takes it there and that input's largest value."""
+    reach = interface_radius_m(kind, geometry)
+    if reach <= limit:
+        return
+    where = f"{name} hub's {kind} interface (out to {reach:.6g} m)"
+    inside = f"inside the core less pocket_wall_m ({limit:.6g} m)"
+    if kind == "bore_key":
+        r, k = 0.5 * geometry.bore_diameter_m, 0.5 * geometry.key_width_m
+        depth = geometry.key_depth_m if geometry.key_depth_m > 0 else 0.0
+        if k >= limit:
+            field, value, top = "key_width_m", geometry.key_width_m, 2 * limit
+        elif r > limit or r + depth <= limit:
+            # with its keyway the bore may reach hypot(k, r + depth) = limit
+            field, value = "bore_diameter_m", geometry.bore_diameter_m
+            top = 2 * (math.sqrt(limit**2 - k**2) - depth) if depth > 0 else 2 * limit
+        else:  # the keyway's corner at hypot(k, r + depth)
+            field, value = "key_depth_m", geometry.key_depth_m
+            top = math.sqrt(limit**2 - k**2) - r
+    else:
+        hole = 0.5 * geometry.flange_hole_diameter_m
+        field, value, top = "flange_circle_radius_m", geometry.flange_circle_radius_m, limit - hole
+    raise input_error(
+        field,
+        f"keep the {where} {inside}: be at most {max(top, 0.0):.6g} m",
+        value,
+        allowed=f"(0, {max(top, 0.0):.6g}]",
+    )
 
 
 def _check_setback_wall(design: Any, geometry: HubGeometry) -> None:
