@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import zipfile
 
+import numpy as np
 import pytest
 from tests.conftest import require_optional
 
@@ -80,3 +81,39 @@ def test_preview_of_an_edited_design_says_when_it_is_out_of_date_or_refused(page
     error.wait_for()
     text = error.inner_text()  # in the page's labels and units
     assert "Outer radius R2" in text and "(70 mm)" in text and "received 60 mm" in text
+
+
+def test_preview_of_a_stored_design_keeps_its_face_setback_through_an_edit(page, server) -> None:
+    # the form has no set-back field: the page keeps the stored design's, under the edits
+    # (the physics preset's own is 1.84 mm)
+    require_optional("build123d", "MAGSEA_REQUIRE_CAD", module="build123d")
+    body = {"name": "set back 2 mm", "preset": "okken2021-prototype-physics",
+            "design": {"face_setback_m": 0.002, "magnet_width_m": 0.01}}  # fmt: skip
+    created = server.api("POST", "/api/designs", body)
+    page.goto(f"/design.html?id={created['id']}")
+    page.wait_for_selector("#curve-status:text('401 points')")
+    page.fill("input[name=outer_radius]", "61")  # an edit, not saved
+    page.wait_for_selector("#curve-status:text('401 points')")
+    page.click("#cad-preview")
+    page.wait_for_selector("#cad-status:text('2 hubs, 12 magnets at rest')", timeout=90_000)
+    drawn = page.evaluate(
+        """() => document.getElementById('cad-plot').data.slice(2).map(t =>
+            t.x.map((x, n) => [x, t.y[n], t.z[n]]))"""
+    )
+    plain = {
+        "preset": "okken2021-prototype-physics",
+        "design": {"magnet_width_m": 0.01, "outer_radius_m": 0.061, "face_setback_m": 0.0},
+    }
+    edited = {**plain, "design": {**plain["design"], "face_setback_m": 0.002}}
+    expected = server.api("POST", "/api/cad/preview", edited)["magnets"]
+    without = server.api("POST", "/api/cad/preview", plain)["magnets"]
+
+    def vertices_mm(magnets, polarity):
+        return np.array([[c * 1e3 for c in v] for m in magnets if m["polarity"] == polarity
+                         for v in m["vertices_m"]])  # fmt: skip
+
+    for trace, polarity in zip(drawn, (1, -1), strict=True):
+        np.testing.assert_allclose(np.array(trace), vertices_mm(expected, polarity), atol=1e-6)
+        # 2 mm set back: the magnets sit 2 mm from where they are without any
+        shift = np.linalg.norm(np.array(trace) - vertices_mm(without, polarity), axis=1)
+        assert shift.min() > 1.9 and shift.max() < 2.1, (shift.min(), shift.max())
