@@ -173,3 +173,12 @@ def test_cli_refuses_bad_stiffness_and_out_by_name(
     assert main(["export-controller", "--out", str(tmp_path / "a_file")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("magsea: error: Input --out must be a directory") and "a_file" in err
+
+
+def test_cli_names_the_loop_rate_range_for_zero_and_nan(tmp_path: Path, capsys) -> None:
+    # 0 and nan said 'a finite number larger than 0', which 1 Hz is and is refused too
+    for rate in ("0", "nan", "-5", "1e12"):
+        rc = main(["export-controller", "--sample-rate-hz", rate, "--out", str(tmp_path)])
+        err = capsys.readouterr().err
+        assert rc == 2 and "sample_rate_hz must be in 10..1e7 Hz" in err, err
+        assert err.count("\n") == 1 and "Traceback" not in err

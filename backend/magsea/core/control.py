@@ -1000,7 +1000,9 @@ class Controller:
                 if not math.isfinite(v) or v <= 0:
                     raise input_error(
                         name,
-                        "be a finite number larger than 0 (or null)",
+                        "be in 10..1e7 Hz (or null)"
+                        if name == "sample_rate_hz"
+                        else "be a finite number larger than 0 (or null)",
                         value,
                         cls=ControlError,
                     )
