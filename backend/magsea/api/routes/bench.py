@@ -10,12 +10,10 @@ when the port's state changes. ``?queue=N`` sets the client's queue length.
 from __future__ import annotations
 
 import asyncio
-import contextlib
-import json
 import time
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, Query, WebSocket
 from starlette.concurrency import run_in_threadpool
 
 from magsea.api.deps import AcquisitionDep, ContextDep, DbDep, get_context
@@ -32,6 +30,7 @@ from magsea.api.schemas.common import MAX_ID, Id, errors
 from magsea.api.security import accept_websocket
 from magsea.api.services import bench as service
 from magsea.api.services.bench import calibration_out, connected_emulator
+from magsea.api.streaming import pump, refuse
 from magsea.bench.acquisition import reading_to_dict
 from magsea.bench.calibration import (
     calibrate,
@@ -112,10 +111,7 @@ async def stream(websocket: WebSocket) -> None:
     acq = service.running_acquisition(get_context(websocket))
     await accept_websocket(websocket)
     if acq is None:
-        await websocket.send_text(
-            json.dumps({"type": "error", "message": "The bench service is not running."})
-        )
-        await websocket.close(code=1011)
+        await refuse(websocket, "The bench service is not running.")
         return
     try:
         maxlen = int(websocket.query_params.get("queue", "0")) or None
@@ -125,37 +121,11 @@ async def stream(websocket: WebSocket) -> None:
         maxlen = max(10, min(maxlen, 100_000))
     sub = acq.subscribe(asyncio.get_running_loop(), maxlen)
 
-    async def watch_close() -> None:
-        with contextlib.suppress(WebSocketDisconnect, RuntimeError):
-            while True:
-                msg = await websocket.receive()
-                if msg["type"] == "websocket.disconnect":
-                    break
-        sub.closed = True
-        sub.wake()
+    def batch(items: str, dropped: int) -> str:
+        return (f'{{"type":"readings","dropped":{dropped},"sent_at":{time.time()!r},'
+                f'"readings":[{items}]}}')  # fmt: skip
 
-    watcher = asyncio.create_task(watch_close())
-    try:
-        while not sub.closed:
-            await sub.wait()
-            items, status_json, dropped = sub.drain()
-            if status_json is not None:
-                await websocket.send_text(status_json)
-            if items:
-                sent_at = time.time()
-                await websocket.send_text(
-                    f'{{"type":"readings","dropped":{dropped},"sent_at":{sent_at!r},'
-                    f'"readings":[{",".join(items)}]}}'
-                )
-    except (WebSocketDisconnect, RuntimeError, OSError):
-        pass
-    finally:
-        acq.unsubscribe(sub)
-        watcher.cancel()
-        with contextlib.suppress(asyncio.CancelledError, Exception):
-            await watcher
-        with contextlib.suppress(Exception):
-            await websocket.close()
+    await pump(websocket, sub, acq.unsubscribe, batch)
 
 
 # --- tare and calibrations ----------------------------------------------------------------

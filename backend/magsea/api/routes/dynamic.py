@@ -9,11 +9,9 @@ connection or a run changes (``status.last_run`` says how the last run ended and
 from __future__ import annotations
 
 import asyncio
-import contextlib
-import json
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query, Response, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, Query, Response, WebSocket
 from starlette.concurrency import run_in_threadpool
 
 from magsea.api.deps import ContextDep, DbDep, SettingsDep, get_context
@@ -22,6 +20,7 @@ from magsea.api.schemas.common import Id, errors
 from magsea.api.schemas.dynamic import DynamicConnectIn, DynamicRunIn
 from magsea.api.security import accept_websocket
 from magsea.api.services import dynamic as service
+from magsea.api.streaming import pump, refuse
 from magsea.db import dynamic_repo
 
 router = APIRouter(tags=["dynamic bench"])
@@ -135,39 +134,11 @@ async def stream(websocket: WebSocket) -> None:
     bench = context.services.get(service.SERVICE_NAME)
     await accept_websocket(websocket)
     if bench is None:
-        await websocket.send_text(
-            json.dumps({"type": "error", "message": "The dynamic-bench service is not running."})
-        )
-        await websocket.close(code=1011)
+        await refuse(websocket, "The dynamic-bench service is not running.")
         return
     sub = await run_in_threadpool(bench.subscribe, asyncio.get_running_loop())
 
-    async def watch_close() -> None:
-        with contextlib.suppress(WebSocketDisconnect, RuntimeError):
-            while True:
-                msg = await websocket.receive()
-                if msg["type"] == "websocket.disconnect":
-                    break
-        sub.closed = True
-        sub.wake()
+    def batch(items: str, dropped: int) -> str:
+        return f'{{"type":"frames","dropped":{dropped},"frames":[{items}]}}'
 
-    watcher = asyncio.create_task(watch_close())
-    try:
-        while not sub.closed:
-            await sub.wait()
-            items, status_json, dropped = sub.drain()
-            if status_json is not None:
-                await websocket.send_text(status_json)
-            if items:
-                await websocket.send_text(
-                    f'{{"type":"frames","dropped":{dropped},"frames":[{",".join(items)}]}}'
-                )
-    except (WebSocketDisconnect, RuntimeError, OSError):
-        pass
-    finally:
-        bench.unsubscribe(sub)
-        watcher.cancel()
-        with contextlib.suppress(asyncio.CancelledError, Exception):
-            await watcher
-        with contextlib.suppress(Exception):
-            await websocket.close()
+    await pump(websocket, sub, bench.unsubscribe, batch)
