@@ -24,7 +24,6 @@ import queue
 import select
 import threading
 import time
-import tty
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -45,6 +44,7 @@ from magsea.bench.protocol import (
     firmware_row,
     to_raw24,
 )
+from magsea.bench.pty_board import PtyBoard
 from magsea.bench.source import PortIdentity, PortInfo
 from magsea.errors import InputError, input_error
 
@@ -120,7 +120,7 @@ class EmulatorConfig:
         self.geometry.validate()
 
 
-class BoardEmulator:
+class BoardEmulator(PtyBoard):
     """The FRDM-K64F + HX711 + TAL220 board of Okken (2021) on a pseudo-terminal.
 
     Parameters
@@ -159,11 +159,7 @@ class BoardEmulator:
         self._torque_nm = float(self._torque_function(0.0))
         self._presses: queue.Queue[int] = queue.Queue()
         self._paused = threading.Event()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-        self._master: int | None = None
-        self._slave: int | None = None
-        self._path: str | None = None
+        self._init_pty_board("magsea-emulator")
         self._t0 = time.monotonic()
         self._walk = 0.0
         self._last_sample_t = self._t0
@@ -171,39 +167,6 @@ class BoardEmulator:
         self.lines_dropped = 0
         self.readings_written = 0
         self.plug_count = 0
-
-    # ----------------------------------------------------------------- lifecycle
-
-    def __enter__(self) -> BoardEmulator:
-        self.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def start(self) -> str:
-        """Open the pty, print the banner, start the board's loop; return the pty path."""
-        if self._thread is not None:
-            return self.path or ""
-        self._stop.clear()
-        self._open_pty()
-        self._thread = threading.Thread(target=self._run, name="magsea-emulator", daemon=True)
-        self._thread.start()
-        return self.path or ""
-
-    def close(self) -> None:
-        """Stop the board and close the pty."""
-        self._stop.set()
-        self._presses.put(0)
-        if self._thread is not None:
-            self._thread.join(timeout=5.0)
-            self._thread = None
-        self._close_pty()
-
-    @property
-    def path(self) -> str | None:
-        """The pty path a client opens, None while unplugged."""
-        return self._path
 
     @property
     def plugged(self) -> bool:
@@ -234,25 +197,13 @@ class BoardEmulator:
             self._open_pty()
         return self._path or ""
 
-    def _open_pty(self) -> None:
-        master, slave = os.openpty()
-        tty.setraw(slave)
-        os.set_blocking(master, False)
+    def _on_open(self) -> None:
         with self._lock:
-            self._master, self._slave = master, slave
-            self._path = os.ttyname(slave)
             self.plug_count += 1
         self._write(HEADER_BYTES)
 
-    def _close_pty(self) -> None:
-        with self._lock:
-            master, slave = self._master, self._slave
-            self._master = self._slave = None
-            self._path = None
-        for fd in (master, slave):
-            if fd is not None:
-                with contextlib.suppress(OSError):
-                    os.close(fd)
+    def _on_stop(self) -> None:
+        self._presses.put(0)  # the loop may wait for a button press
 
     # ------------------------------------------------------------------ controls
 

@@ -39,7 +39,6 @@ import os
 import select
 import threading
 import time
-import tty
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
@@ -47,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from magsea.bench.dynamic import protocol as P
+from magsea.bench.pty_board import PtyBoard
 from magsea.bench.source import PortIdentity, PortInfo
 from magsea.errors import input_error
 
@@ -158,7 +158,7 @@ class _Experiment:
     started: bool = False  # set-points may arrive before Start (a pre-fill)
 
 
-class DynamicBoardEmulator:
+class DynamicBoardEmulator(PtyBoard):
     """The dynamic-bench board on a pty (see the module docstring).
 
     Use as a context manager or call :meth:`start` and :meth:`close`.
@@ -189,11 +189,7 @@ class DynamicBoardEmulator:
         )
         self._lock = threading.RLock()
         self._write_lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-        self._master: int | None = None
-        self._slave: int | None = None
-        self._path: str | None = None
+        self._init_pty_board("magsea-dyn-emulator")
         self._splitter = P.PacketSplitter()
         self._controller: Any = None
         self._controller_json: dict[str, Any] | None = None
@@ -225,37 +221,6 @@ class DynamicBoardEmulator:
         if self._controller is not None:
             self._controller.reset(0.0)
 
-    # ----------------------------------------------------------------- lifecycle
-
-    def __enter__(self) -> DynamicBoardEmulator:
-        self.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def start(self) -> str:
-        """Open the pty, send the Hello, start the board's loop; return the pty path."""
-        if self._thread is not None:
-            return self.path or ""
-        self._stop.clear()
-        self._open_pty()
-        self._thread = threading.Thread(target=self._run, name="magsea-dyn-emulator", daemon=True)
-        self._thread.start()
-        return self.path or ""
-
-    def close(self) -> None:
-        """Stop the board and close the pty."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=5.0)
-            self._thread = None
-        self._close_pty()
-
-    @property
-    def path(self) -> str | None:
-        return self._path
-
     @property
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
@@ -269,26 +234,12 @@ class DynamicBoardEmulator:
             description="magsea dynamic-bench emulator", manufacturer="magsea", emulator=True,
         )  # fmt: skip
 
-    def _open_pty(self) -> None:
-        master, slave = os.openpty()
-        tty.setraw(slave)
-        os.set_blocking(master, False)
-        with self._lock:
-            self._master, self._slave = master, slave
-            self._path = os.ttyname(slave)
+    def _on_open(self) -> None:
         self._send(self.hello())
 
-    def _close_pty(self) -> None:
-        with self._lock:
-            master, slave = self._master, self._slave
-            self._master = self._slave = None
-            self._path = None
+    def _on_close(self) -> None:
         with self._write_lock:
             self._tx.clear()
-        for fd in (master, slave):
-            if fd is not None:
-                with contextlib.suppress(OSError):
-                    os.close(fd)
 
     # ------------------------------------------------------------------ what it is
 
